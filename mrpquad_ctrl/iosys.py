@@ -1,0 +1,190 @@
+"""python-control adapters: the controller and reference as ``NonlinearIOSystem`` blocks.
+
+The controller block is a static map (no continuous states) from the measured state and the
+reference to ``T`` and ``tau`` that calls :func:`mrpquad_ctrl.law.control_law_fast`; the
+hybrid memory (MRP set) is the python-control parameter ``mrp_set``, owned by the hybrid
+simulator. Gains and model data are baked into the block (not python-control ``params``):
+``interconnect`` merges the params of all blocks into one dictionary, which would silently
+tie a controller's ``m`` to the plant's (DESIGN §5). A plant/controller mismatch is therefore
+expressed by building the two blocks with different numbers.
+
+python-control evaluates every block once with all-zero internal signals before the real
+pass (upstream issues #933, #1009). The controller recognises that placeholder -- both the
+measured quaternion ``q`` and the reference quaternion ``qr`` exactly zero, which no real
+signal can be since ``qr`` comes from a trajectory -- and returns zero thrust and torque for
+it. Any other bad input (a zero ``q`` with a valid ``qr``, NaN, a non-unit quaternion) raises
+:class:`~mrpquad_ctrl.errors.StateError` like the law itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from .law import LAW_SLICE, N_LAW_OUT, control_law_fast
+from .params import ControllerParams
+from .signals import INPUT_NAMES, N_STATE, REF_NAMES, REF_SLICE, STATE_NAMES, STATE_SLICE
+from .trajectory import Trajectory
+
+_Q = STATE_SLICE["q"]
+_QR = slice(N_STATE + REF_SLICE["qr"].start, N_STATE + REF_SLICE["qr"].stop)
+
+#: Diagnostics that :func:`controller_iosys` can expose as extra outputs.
+DIAGNOSTIC_OUTPUTS = ("theta_err", "w_err", "p_err", "v_err", "sat_p", "sat_v", "h", "V2")
+
+
+def _is_placeholder(u: np.ndarray) -> bool:
+    return not u[_Q].any() and not u[_QR].any()
+
+
+def controller_iosys(params: ControllerParams | None = None, mrp_set: int = 1,
+                     name: str = "ctrl", diagnostics: tuple[str, ...] = ()
+                     ) -> ct.NonlinearIOSystem:
+    """The hybrid backstepping law, eqs (15), (16), (32)-(34), as a python-control block.
+
+    Parameters
+    ----------
+    params : ControllerParams, optional
+        Gains and the controller's model; the paper's defaults when omitted.
+    mrp_set : {+1, -1, 0}
+        Default value of the python-control parameter ``mrp_set`` (MRP set of the attitude
+        error: +1 original eq 1a, -1 shadow eq 1b, 0 the shortest set chosen memorylessly).
+    name : str
+        System name.
+    diagnostics : tuple of str
+        Extra outputs from :data:`DIAGNOSTIC_OUTPUTS` (e.g. ``("theta_err", "V2")``), named
+        ``theta_err[0..2]``, ``V2`` ...
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``p[0..2], v[0..2], q[0..3], w[0..2]`` (measured state) and ``pd, vd, ad, jd,
+        sd, qr, wr, dwr`` (reference); outputs ``T`` (N), ``tau[0..2]`` (N m) and the
+        requested diagnostics; no states; parameter ``mrp_set``.
+    """
+    prm = params or ControllerParams()
+    P = prm.as_array()
+    for d in diagnostics:
+        if d not in DIAGNOSTIC_OUTPUTS:
+            raise ValueError(f"unknown diagnostic {d!r}; choose from {DIAGNOSTIC_OUTPUTS}")
+    if mrp_set not in (1, -1, 0):
+        raise ValueError(f"mrp_set must be +1, -1 or 0, got {mrp_set!r}")
+    idx = np.concatenate([np.arange(4)] + [np.arange(LAW_SLICE[d].start, LAW_SLICE[d].stop)
+                                           for d in diagnostics]).astype(int)
+    out_names = list(INPUT_NAMES)
+    for d in diagnostics:
+        n = LAW_SLICE[d].stop - LAW_SLICE[d].start
+        out_names += [d] if n == 1 else [f"{d}[{i}]" for i in range(n)]
+    zero = np.zeros(len(idx))
+
+    def _outfcn(t, x, u, params=None):
+        u = np.asarray(u, dtype=float)
+        if _is_placeholder(u):
+            return zero
+        h = (params or {}).get("mrp_set", mrp_set)
+        return control_law_fast(u[:N_STATE], u[N_STATE:], h, P).flat[idx]
+
+    sys = ct.nlsys(None, _outfcn, inputs=STATE_NAMES + REF_NAMES, outputs=out_names,
+                   name=name, params={"mrp_set": mrp_set})
+    sys.controller_params = prm
+    return sys
+
+
+def reference_iosys(trajectory: Trajectory, name: str = "ref") -> ct.NonlinearIOSystem:
+    """A reference trajectory r(t), eq (7), as a python-control block with no inputs.
+
+    Outputs ``pd[0..2], vd, ad, jd, sd, qr[0..3], wr, dwr`` from ``trajectory.sample(t)``.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a mrpquad_ctrl.trajectory.Trajectory, "
+                        f"got {type(trajectory).__name__}")
+
+    def _outfcn(t, x, u, params=None):
+        return trajectory.sample(float(t))
+
+    sys = ct.nlsys(None, _outfcn, inputs=0, outputs=list(REF_NAMES), name=name)
+    sys.trajectory = trajectory
+    return sys
+
+
+#: External inputs of :func:`closed_loop_iosys`: additive disturbances at the plant input.
+DISTURBANCE_NAMES = ["dT", "dtau[0]", "dtau[1]", "dtau[2]"]
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed loop and its parts, as built by :func:`closed_loop_iosys`.
+
+    Attributes
+    ----------
+    sys : control.InterconnectedSystem
+        Plant + controller + reference; states = the plant's; inputs ``dT, dtau[0..2]``
+        (additive actuator disturbances, zero in nominal runs; they also make
+        ``ct.linearize`` work, upstream #1176); outputs ``p, v, q, w, T, tau``.
+    plant, ctrl, ref : control.NonlinearIOSystem
+        The blocks.
+    """
+
+    sys: ct.InterconnectedSystem
+    plant: ct.NonlinearIOSystem
+    ctrl: ct.NonlinearIOSystem
+    ref: ct.NonlinearIOSystem
+
+    @property
+    def params(self) -> ControllerParams:
+        """The controller's parameters."""
+        return self.ctrl.controller_params
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The reference trajectory."""
+        return self.ref.trajectory
+
+
+def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = None,
+                      plant: ct.NonlinearIOSystem | None = None, mrp_set: int = 1,
+                      name: str = "closed_loop") -> ClosedLoop:
+    """Close the loop by signal names: ``ct.interconnect([plant, ctrl, ref])``.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        Reference; Assumption 1 is checked against the controller's ``M_p, M_v, g``.
+    params : ControllerParams, optional
+        Controller parameters (paper defaults).
+    plant : control.NonlinearIOSystem, optional
+        A plant with inputs ``T, tau[0..2]`` and outputs ``p, v, q, w``; default
+        :func:`mrpquad_models.quadrotor_iosys` with the paper's mass and inertia.
+    mrp_set : {+1, -1, 0}
+        Initial value of the ``mrp_set`` parameter.
+    """
+    prm = params or ControllerParams()
+    trajectory.check_assumption1(prm.M_p, prm.M_v, prm.g)
+    if plant is None:
+        from mrpquad_models import quadrotor_iosys
+
+        plant = quadrotor_iosys(name="plant")
+    ctrl = controller_iosys(prm, mrp_set=mrp_set, name="ctrl")
+    ref = reference_iosys(trajectory, name="ref")
+    sys = ct.interconnect(
+        [plant, ctrl, ref], name=name,
+        inplist=[f"{plant.name}.T", *[f"{plant.name}.tau[{i}]" for i in range(3)]],
+        inputs=DISTURBANCE_NAMES,
+        outlist=[*[f"{plant.name}.{s}" for s in STATE_NAMES],
+                 "ctrl.T", *[f"ctrl.tau[{i}]" for i in range(3)]],
+        outputs=[*STATE_NAMES, *INPUT_NAMES],
+        params={"mrp_set": mrp_set},
+    )
+    return ClosedLoop(sys=sys, plant=plant, ctrl=ctrl, ref=ref)
+
+
+__all__ = [
+    "DISTURBANCE_NAMES",
+    "N_LAW_OUT",
+    "ClosedLoop",
+    "closed_loop_iosys",
+    "controller_iosys",
+    "reference_iosys",
+]

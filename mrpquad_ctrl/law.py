@@ -1,0 +1,461 @@
+"""The MRP hybrid backstepping control law, eqs (12)-(34), as pure functions.
+
+This module is the single source of the control law's math. Everything else (python-control
+systems, simulators, FMU, CLI) adapts signals around :func:`control_law` /
+:func:`control_law_batch`, which call one compiled kernel, :func:`law_kernel`.
+
+Notation (paper -> code): p~ = ``p_err``, v~ = ``v_err`` (12); u_p = ``u_p`` (16) and its
+exact time derivatives ``du_p``, ``ddu_p``; alpha (24); R_d = B R_r (25)-(26) held as the
+quaternion ``q_d``; omega_d and omega_d' (27)-(30) ``w_d``, ``dw_d``; theta~ (MRP attitude
+error) ``theta_err``; omega* (32) ``w_star`` with its exact derivative ``dw_star``;
+omega~ = omega - omega* ``w_err``; varsigma (33) ``varsigma``; V1 (20), W (22), V2 (36).
+
+Consistent frames (DESIGN §3): the attitude error is the body-frame E = R_d^T R (fact 2),
+whose MRP is ``theta_err`` with R(theta_err) = E (fact 1); (33) is taken as
+``varsigma = M(theta, |u_p| e3)^T R_d^T dV1/dv~`` with
+``M(theta, u) = (-8 [theta]x [u]x - 4 (1 - |theta|^2) [u]x) / (1 + |theta|^2)^2`` (fact 3);
+the upper limit of the integral in (20) is ``k_p (p~ + v~)`` (fact 4); omega_d is the exact
+angular velocity of R_d including its e3 part (fact 5; the paper's choice is an option); the
+last term of (30) is ``3 u_p (u_p' du_p)^2 / |u_p|^5`` (fact 6).
+
+Derivatives are analytic: the closed-loop acceleration needed by du_p uses the controller's
+own model (6a) with the measured attitude, ``v~' = |u_p| R e3 - g e3 - p_d''``, and ddu_p
+uses the measured body rate through ``d(R e3)/dt = R (w x e3)``; omega* depends on state
+and reference only, so tau is explicit (no algebraic loop).
+
+Hybrid memory: ``h`` in {+1, -1} selects the original or shadow MRP set of the error
+quaternion ``q_err = q_d* ⊗ q`` (``theta_err = h q_err,v / (1 + h q_err,0)``); ``h = 0`` picks
+the set with |theta_err| <= 1 memorylessly. The kernel normalises ``q`` and ``q_r``; the
+public wrappers reject quaternions that are not unit to within :data:`QUAT_TOL`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from .errors import StateError
+from .params import ControllerParams
+from .rotations import add, axpy, cross, dot, mrp_of_quat, mrp_rate, qconj, qmul, qrot, scale, sub
+from .signals import N_REF, N_STATE, REF_SLICE, STATE_SLICE
+
+#: Accepted deviation of | |q| - 1 | for measured and reference quaternions.
+QUAT_TOL = 1e-6
+
+#: Output layout of the kernel: name -> size. ``LAW_SLICE[name]`` indexes the flat output.
+LAW_BLOCKS: tuple[tuple[str, int], ...] = (
+    ("T", 1), ("tau", 3),
+    ("p_err", 3), ("v_err", 3), ("a_err", 3),
+    ("sat_p", 3), ("sat_v", 3),
+    ("u_p", 3), ("du_p", 3), ("ddu_p", 3),
+    ("alpha", 3), ("dalpha", 3), ("ddalpha", 3),
+    ("q_d", 4), ("w_d", 3), ("dw_d", 3),
+    ("q_err", 4), ("h", 1), ("theta_err", 3), ("dtheta_err", 3),
+    ("w_star", 3), ("w_err", 3), ("dw_star", 3), ("varsigma", 3),
+    ("V1", 1), ("W", 1), ("V2", 1), ("V2dot_bound", 1),
+)
+LAW_SLICE: dict[str, slice] = {}
+_k = 0
+for _name, _n in LAW_BLOCKS:
+    LAW_SLICE[_name] = slice(_k, _k + _n)
+    _k += _n
+#: Length of the kernel's flat output vector.
+N_LAW_OUT = _k
+del _k, _name, _n
+
+_E3 = (0.0, 0.0, 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _sat(s, M):
+    """sigma(s) = M tanh(s/M) (Section VI) with its first and second derivatives."""
+    t = np.tanh(s / M)
+    d1 = 1.0 - t * t
+    return M * t, d1, -2.0 * t * d1 / M
+
+
+@njit(cache=True, error_model="numpy")
+def _logcosh(x):
+    """log(cosh(x)) without overflow (for the integral of sigma in V1, eq 20)."""
+    a = np.abs(x)
+    return a + np.log1p(np.exp(-2.0 * a)) - np.log(2.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _put3(out, k, a):
+    out[k] = a[0]
+    out[k + 1] = a[1]
+    out[k + 2] = a[2]
+
+
+@njit(cache=True, error_model="numpy")
+def _put4(out, k, a):
+    out[k] = a[0]
+    out[k + 1] = a[1]
+    out[k + 2] = a[2]
+    out[k + 3] = a[3]
+
+
+@njit(cache=True, error_model="numpy")
+def _jmul(P, w):
+    """J w with the inertia stored row-major at P[10:19]."""
+    return (P[10] * w[0] + P[11] * w[1] + P[12] * w[2],
+            P[13] * w[0] + P[14] * w[1] + P[15] * w[2],
+            P[16] * w[0] + P[17] * w[1] + P[18] * w[2])
+
+
+@njit(cache=True, error_model="numpy")
+def law_kernel(x, r, h, P, out):
+    """Evaluate the control law and its diagnostics at one state (compiled kernel).
+
+    Parameters
+    ----------
+    x : (13,) float array
+        Measured state ``p, v, q, w`` (:mod:`mrpquad_ctrl.signals`).
+    r : (25,) float array
+        Reference sample ``pd, vd, ad, jd, sd, qr, wr, dwr``.
+    h : float
+        MRP set: +1 original, -1 shadow, 0 shortest (memoryless).
+    P : (20,) float array
+        :meth:`ControllerParams.as_array`.
+    out : (N_LAW_OUT,) float array
+        Written in the layout :data:`LAW_BLOCKS`.
+
+    Notes
+    -----
+    Written on scalars and tuples only so that the compiled code allocates nothing; with
+    ``NUMBA_DISABLE_JIT=1`` the same source broadcasts when ``x``, ``r``, ``out`` are
+    ``(n, batch)`` arrays (the plain-numpy baseline of the benchmarks).
+    """
+    k_p, k_v, k_w, k_th, k_b = P[0], P[1], P[2], P[3], P[4]
+    M_p, M_v, m, g = P[5], P[6], P[8], P[9]
+    yaw_paper = P[19]
+
+    p = (x[0], x[1], x[2])
+    v = (x[3], x[4], x[5])
+    nq = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+    q = (x[6] / nq, x[7] / nq, x[8] / nq, x[9] / nq)
+    w = (x[10], x[11], x[12])
+    pd = (r[0], r[1], r[2])
+    vd = (r[3], r[4], r[5])
+    ad = (r[6], r[7], r[8])
+    jd = (r[9], r[10], r[11])
+    sd = (r[12], r[13], r[14])
+    nqr = np.sqrt(r[15] * r[15] + r[16] * r[16] + r[17] * r[17] + r[18] * r[18])
+    qr = (r[15] / nqr, r[16] / nqr, r[17] / nqr, r[18] / nqr)
+    wr = (r[19], r[20], r[21])
+    dwr = (r[22], r[23], r[24])
+
+    # (12) position and velocity errors; their closed-loop derivatives from (6a)/(13).
+    p_err = sub(p, pd)
+    v_err = sub(v, vd)
+    s_p = scale(k_p, add(p_err, v_err))  # argument of sigma_p in (16)
+    s_v = scale(k_v, v_err)  # argument of sigma_v in (16)
+    sp0, dsp0, ddsp0 = _sat(s_p[0], M_p)
+    sp1, dsp1, ddsp1 = _sat(s_p[1], M_p)
+    sp2, dsp2, ddsp2 = _sat(s_p[2], M_p)
+    sv0, dsv0, ddsv0 = _sat(s_v[0], M_v)
+    sv1, dsv1, ddsv1 = _sat(s_v[1], M_v)
+    sv2, dsv2, ddsv2 = _sat(s_v[2], M_v)
+    sat_p = (sp0, sp1, sp2)
+    sat_v = (sv0, sv1, sv2)
+
+    # (16) saturated position law and (15) thrust.
+    u_p = (-sp0 - sv0 + ad[0], -sp1 - sv1 + ad[1], -sp2 - sv2 + g + ad[2])
+    nu = np.sqrt(dot(u_p, u_p))
+
+    # u_p' : v~' = |u_p| R e3 - g e3 - p_d'' (6a with T = m |u_p|).
+    Re3 = qrot(q, _E3)
+    a_err = (nu * Re3[0] - ad[0], nu * Re3[1] - ad[1], nu * Re3[2] - g - ad[2])
+    ds_p = scale(k_p, add(v_err, a_err))
+    ds_v = scale(k_v, a_err)
+    du_p = (-dsp0 * ds_p[0] - dsv0 * ds_v[0] + jd[0],
+            -dsp1 * ds_p[1] - dsv1 * ds_v[1] + jd[1],
+            -dsp2 * ds_p[2] - dsv2 * ds_v[2] + jd[2])
+    dnu = dot(u_p, du_p) / nu
+
+    # u_p'' : v~'' = |u_p|' R e3 + |u_p| R (w x e3) - p_d'''.
+    dRe3 = qrot(q, cross(w, _E3))
+    j_err = (dnu * Re3[0] + nu * dRe3[0] - jd[0],
+             dnu * Re3[1] + nu * dRe3[1] - jd[1],
+             dnu * Re3[2] + nu * dRe3[2] - jd[2])
+    dds_p = scale(k_p, add(a_err, j_err))
+    dds_v = scale(k_v, j_err)
+    ddu_p = (-ddsp0 * ds_p[0] ** 2 - dsp0 * dds_p[0] - ddsv0 * ds_v[0] ** 2 - dsv0 * dds_v[0]
+             + sd[0],
+             -ddsp1 * ds_p[1] ** 2 - dsp1 * dds_p[1] - ddsv1 * ds_v[1] ** 2 - dsv1 * dds_v[1]
+             + sd[1],
+             -ddsp2 * ds_p[2] ** 2 - dsp2 * dds_p[2] - ddsv2 * ds_v[2] ** 2 - dsv2 * dds_v[2]
+             + sd[2])
+
+    # (24) thrust direction, (27) its derivative, (30) its second derivative (fact 6).
+    inv = 1.0 / nu
+    alpha = scale(inv, u_p)
+    ud = dot(u_p, du_p)
+    udd = dot(u_p, ddu_p)
+    dd = dot(du_p, du_p)
+    dalpha = axpy(inv, du_p, scale(-ud * inv ** 3, u_p))
+    c1 = (-dd - udd) * inv ** 3 + 3.0 * ud * ud * inv ** 5
+    ddalpha = add(axpy(inv, ddu_p, scale(-2.0 * ud * inv ** 3, du_p)), scale(c1, u_p))
+
+    # (25)-(26) R_d = B R_r, B the minimal rotation taking c = R_r e3 to alpha. As a
+    # quaternion q_B = n / |n| with n = (1 + c.alpha, c x alpha) (zeta = c x alpha in 26);
+    # |n|^2 = 2 (1 + c.alpha) > 0 under Assumption 1 and (9).
+    c = qrot(qr, _E3)
+    dc = qrot(qr, cross(wr, _E3))
+    ddc = qrot(qr, add(cross(wr, cross(wr, _E3)), cross(dwr, _E3)))
+    n0 = 1.0 + dot(c, alpha)
+    nv = cross(c, alpha)
+    dn0 = dot(dc, alpha) + dot(c, dalpha)
+    dnv = add(cross(dc, alpha), cross(c, dalpha))
+    ddn0 = dot(ddc, alpha) + 2.0 * dot(dc, dalpha) + dot(c, ddalpha)
+    ddnv = add(add(cross(ddc, alpha), scale(2.0, cross(dc, dalpha))), cross(c, ddalpha))
+    nn = n0 * n0 + dot(nv, nv)
+    rn = np.sqrt(nn)
+    q_B = (n0 / rn, nv[0] / rn, nv[1] / rn, nv[2] / rn)
+    q_d = qmul(q_B, qr)
+    # Spatial angular velocity of B: beta = 2 vec(n' ⊗ n*) / |n|^2 (scale-free), and its
+    # derivative 2 vec(n'' ⊗ n*) / |n|^2 - beta 2 (n . n') / |n|^2 (vec(n' ⊗ n'*) = 0).
+    n = (n0, nv[0], nv[1], nv[2])
+    dn = (dn0, dnv[0], dnv[1], dnv[2])
+    ddn = (ddn0, ddnv[0], ddnv[1], ddnv[2])
+    a1 = qmul(dn, qconj(n))
+    a2 = qmul(ddn, qconj(n))
+    beta = (2.0 * a1[1] / nn, 2.0 * a1[2] / nn, 2.0 * a1[3] / nn)
+    ndn = 2.0 * (n0 * dn0 + dot(nv, dnv)) / nn
+    dbeta = (2.0 * a2[1] / nn - ndn * beta[0], 2.0 * a2[2] / nn - ndn * beta[1],
+             2.0 * a2[3] / nn - ndn * beta[2])
+    # Body rate of R_d (fact 5): R_d' = R_d [w_d]x with w_d = R_d^T beta + w_r, and
+    # w_d' = -w_d x (R_d^T beta) + R_d^T beta' + w_r'.
+    qd_c = qconj(q_d)
+    bb = qrot(qd_c, beta)
+    w_ex = add(bb, wr)
+    dw_ex = add(sub(qrot(qd_c, dbeta), cross(w_ex, bb)), dwr)
+    # Paper's option (Section VI): e1, e2 parts from (28)-(29), e3 part from the reference.
+    a28 = qrot(qd_c, dalpha)  # (28): w_d x e3 = R_d^T alpha'
+    w_pp = (-a28[1], a28[0], wr[2])
+    b29 = sub(qrot(qd_c, ddalpha), cross(w_pp, a28))  # (29)
+    dw_pp = (-b29[1], b29[0], dwr[2])
+    w_d = axpy(yaw_paper, sub(w_pp, w_ex), w_ex)
+    dw_d = axpy(yaw_paper, sub(dw_pp, dw_ex), dw_ex)
+
+    # Attitude error E = R_d^T R (fact 2) as q_err, its MRP in set h (1a/1b), (31).
+    q_err = qmul(qd_c, q)
+    hh = h + (1.0 - np.abs(h)) * np.copysign(1.0, q_err[0])
+    th = mrp_of_quat(q_err, hh)
+    Et_wd = qrot(qconj(q_err), w_d)  # E^T w_d = R(theta)^T w_d
+    w_e = sub(w, Et_wd)  # body rate of E
+    dth = mrp_rate(th, w_e)  # (31)
+
+    # (33) varsigma = M(theta, u)^T R_d^T dV1/dv~, u = |u_p| e3, dV1/dv~ = k_p (v~ + sigma_p):
+    # M^T y = (-8 u x (theta x y) + 4 (1 - |theta|^2) u x y) / (1 + |theta|^2)^2.
+    gv = scale(k_p, add(v_err, sat_p))
+    y = qrot(qd_c, gv)
+    u = (0.0, 0.0, nu)
+    t2 = dot(th, th)
+    den = (1.0 + t2) ** 2
+    txy = cross(th, y)
+    uxy = cross(u, y)
+    vs_num = axpy(-8.0, cross(u, txy), scale(4.0 * (1.0 - t2), uxy))
+    varsigma = scale(1.0 / den, vs_num)
+
+    # (32) virtual control, omega~.
+    w_star = sub(add(scale(-k_th, th), Et_wd), scale(k_b, varsigma))
+    w_err = sub(w, w_star)
+
+    # omega*' (exact): -k_th theta' + d(E^T w_d)/dt - k_b varsigma'.
+    d_Et_wd = sub(qrot(qconj(q_err), dw_d), cross(w_e, Et_wd))
+    dgv = (k_p * (a_err[0] + dsp0 * ds_p[0]), k_p * (a_err[1] + dsp1 * ds_p[1]),
+           k_p * (a_err[2] + dsp2 * ds_p[2]))
+    dy = sub(qrot(qd_c, dgv), cross(w_d, y))  # (R_d^T)' = -[w_d]x R_d^T
+    du = (0.0, 0.0, dnu)
+    tdt = dot(th, dth)
+    dvs_num = add(
+        scale(-8.0, add(add(cross(du, txy), cross(u, cross(dth, y))), cross(u, cross(th, dy)))),
+        add(scale(4.0 * (1.0 - t2), add(cross(du, y), cross(u, dy))), scale(-8.0 * tdt, uxy)),
+    )
+    dvarsigma = sub(scale(1.0 / den, dvs_num), scale(4.0 * tdt / (1.0 + t2), varsigma))
+    dw_star = sub(add(scale(-k_th, dth), d_Et_wd), scale(k_b, dvarsigma))
+
+    # (34) torque and (15) thrust.
+    Jw = _jmul(P, w)
+    Jdws = _jmul(P, dw_star)
+    tau = add(sub(sub(scale(-k_w, w_err), th), cross(Jw, w)), Jdws)
+    T = m * nu
+
+    # (20) V1 with upper limit k_p (p~ + v~) (fact 4); (22) W; (36) V2; bound of (37).
+    V1 = 0.5 * k_p * dot(v_err, v_err) + M_p * M_p * (
+        _logcosh(s_p[0] / M_p) + _logcosh(s_p[1] / M_p) + _logcosh(s_p[2] / M_p))
+    W = k_p * (dot(sat_p, sat_p) + dot(sat_p, sat_v) + dot(sat_v, sat_v) / k_v)
+    Jwe = _jmul(P, w_err)
+    V2 = k_b * V1 + 2.0 * np.log(1.0 + t2) + 0.5 * dot(w_err, Jwe)
+    V2dot_bound = -k_b * W - k_th * t2 - k_w * dot(w_err, w_err)
+
+    out[0] = T
+    _put3(out, 1, tau)
+    _put3(out, 4, p_err)
+    _put3(out, 7, v_err)
+    _put3(out, 10, a_err)
+    _put3(out, 13, sat_p)
+    _put3(out, 16, sat_v)
+    _put3(out, 19, u_p)
+    _put3(out, 22, du_p)
+    _put3(out, 25, ddu_p)
+    _put3(out, 28, alpha)
+    _put3(out, 31, dalpha)
+    _put3(out, 34, ddalpha)
+    _put4(out, 37, q_d)
+    _put3(out, 41, w_d)
+    _put3(out, 44, dw_d)
+    _put4(out, 47, q_err)
+    out[51] = hh
+    _put3(out, 52, th)
+    _put3(out, 55, dth)
+    _put3(out, 58, w_star)
+    _put3(out, 61, w_err)
+    _put3(out, 64, dw_star)
+    _put3(out, 67, varsigma)
+    out[70] = V1
+    out[71] = W
+    out[72] = V2
+    out[73] = V2dot_bound
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def law_kernel_batch(X, R, H, P, OUT):
+    """:func:`law_kernel` over a leading batch axis, in parallel (``prange``)."""
+    for i in prange(X.shape[0]):
+        law_kernel(X[i], R[i], H[i], P, OUT[i])
+
+
+# --------------------------------------------------------------------------------------
+# Public API: validated wrappers around the kernel.
+# --------------------------------------------------------------------------------------
+
+
+class LawOutput(NamedTuple):
+    """Thrust, torque and diagnostics of one law evaluation (fields: :data:`LAW_BLOCKS`).
+
+    Every field is a float or a 1-D array view into :attr:`flat`.
+    """
+
+    flat: np.ndarray
+
+    def __getattr__(self, name: str):
+        try:
+            sl = LAW_SLICE[name]
+        except KeyError:
+            raise AttributeError(name) from None
+        v = self.flat[sl]
+        return float(v[0]) if sl.stop - sl.start == 1 else v
+
+    def as_dict(self) -> dict:
+        """All diagnostics as a name -> float / array dictionary."""
+        return {k: getattr(self, k) for k in LAW_SLICE}
+
+
+def _check_h(h) -> float:
+    if h not in (1, -1, 0):
+        raise StateError(f"MRP set must be +1 (original), -1 (shadow) or 0 (shortest), got {h!r}")
+    return float(h)
+
+
+def _check_inputs(x: np.ndarray, r: np.ndarray) -> None:
+    """Raise StateError for non-finite values or non-unit quaternions (any batch shape)."""
+    if not np.all(np.isfinite(x)):
+        raise StateError("measured state contains NaN or inf")
+    if not np.all(np.isfinite(r)):
+        raise StateError("reference sample contains NaN or inf")
+    nq = np.sqrt(np.sum(x[..., STATE_SLICE["q"]] ** 2, axis=-1))
+    if np.any(np.abs(nq - 1.0) > QUAT_TOL):
+        bad = np.atleast_1d(nq)[np.abs(np.atleast_1d(nq) - 1.0) > QUAT_TOL][0]
+        raise StateError(f"attitude quaternion q must be unit norm (|q| = {bad:.6g})")
+    nr = np.sqrt(np.sum(r[..., REF_SLICE["qr"]] ** 2, axis=-1))
+    if np.any(np.abs(nr - 1.0) > QUAT_TOL):
+        bad = np.atleast_1d(nr)[np.abs(np.atleast_1d(nr) - 1.0) > QUAT_TOL][0]
+        raise StateError(f"reference quaternion qr must be unit norm (|qr| = {bad:.6g})")
+
+
+def _check_outputs(out: np.ndarray) -> None:
+    if not np.all(np.isfinite(out)):
+        raise StateError(
+            "control law output is not finite: the state is at the singularity of the chosen "
+            "MRP set (error rotation of 360 deg in that set) or |u_p| = 0 (reference violates "
+            "Assumption 1); use mrp_set=0 or the other set")
+
+
+def control_law(x, r, h: int = 0, params: ControllerParams | None = None) -> LawOutput:
+    """Evaluate thrust T (15), torque tau (34) and all diagnostics at one state.
+
+    Parameters
+    ----------
+    x : (13,) array_like
+        Measured state ``p, v, q, w`` (see :mod:`mrpquad_ctrl.signals`).
+    r : (25,) array_like
+        Reference sample ``pd, vd, ad, jd, sd, qr, wr, dwr``.
+    h : {+1, -1, 0}
+        Hybrid memory: MRP set of the attitude error (0: the shortest set, memoryless).
+    params : ControllerParams, optional
+        Gains and model; the paper's defaults when omitted.
+
+    Returns
+    -------
+    LawOutput
+        ``out.T``, ``out.tau``, ``out.theta_err``, ``out.V2`` ... (:data:`LAW_BLOCKS`).
+
+    Raises
+    ------
+    StateError
+        NaN/inf input, a zero or non-unit quaternion, a bad ``h``, or a singular evaluation.
+    """
+    P = (params or _DEFAULT).as_array()
+    return control_law_fast(x, r, h, P)
+
+
+def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
+    """:func:`control_law` with the parameter vector precomputed (``params.as_array()``)."""
+    xa = np.asarray(x, dtype=float)
+    ra = np.asarray(r, dtype=float)
+    if xa.shape != (N_STATE,) or ra.shape != (N_REF,):
+        raise StateError(f"x must have shape ({N_STATE},) and r ({N_REF},), "
+                         f"got {xa.shape} and {ra.shape}")
+    _check_inputs(xa, ra)
+    out = np.empty(N_LAW_OUT)
+    law_kernel(xa, ra, _check_h(h), P, out)
+    _check_outputs(out)
+    return LawOutput(out)
+
+
+def control_law_batch(X, R, H, params: ControllerParams | None = None) -> np.ndarray:
+    """Evaluate the law at a batch of states in parallel.
+
+    Parameters
+    ----------
+    X : (N, 13) array_like
+    R : (N, 25) array_like
+    H : (N,) array_like of {+1, -1, 0} or a scalar
+    params : ControllerParams, optional
+
+    Returns
+    -------
+    (N, N_LAW_OUT) ndarray
+        Rows in the layout :data:`LAW_SLICE` (e.g. ``out[:, LAW_SLICE["tau"]]``).
+    """
+    Xa = np.ascontiguousarray(X, dtype=float)
+    Ra = np.ascontiguousarray(R, dtype=float)
+    if Xa.ndim != 2 or Xa.shape[1] != N_STATE or Ra.shape != (Xa.shape[0], N_REF):
+        raise StateError(f"X must be (N, {N_STATE}) and R (N, {N_REF}), "
+                         f"got {Xa.shape} and {Ra.shape}")
+    Ha = np.ascontiguousarray(np.broadcast_to(np.asarray(H, dtype=float), (Xa.shape[0],)))
+    if not np.all(np.isin(Ha, (-1.0, 0.0, 1.0))):
+        raise StateError("MRP sets must be +1, -1 or 0")
+    _check_inputs(Xa, Ra)
+    out = np.empty((Xa.shape[0], N_LAW_OUT))
+    law_kernel_batch(Xa, Ra, Ha, (params or _DEFAULT).as_array(), out)
+    _check_outputs(out)
+    return out
+
+
+_DEFAULT = ControllerParams()

@@ -1,0 +1,289 @@
+"""Simulators of the closed loop: hybrid (event-located jumps) and sampled-data (ZOH).
+
+Both run a :class:`~mrpquad_ctrl.iosys.ClosedLoop` -- the python-control interconnection of
+plant, controller and reference -- and own the hybrid memory (the controller's ``mrp_set``).
+
+* :func:`simulate_hybrid`: flows integrated by ``scipy.integrate.solve_ivp`` on the
+  interconnection's own right-hand side ``sys.dynamics`` (not a second model); the jump set of
+  the chosen rule is an event located by scipy's root finder; the jump flips the MRP set;
+  the log is a hybrid arc in (t, j); a jump cap guards against Zeno behaviour. Jumps have
+  priority over flows on the boundary, as in the HyEQ convention.
+* :func:`simulate_sampled`: the controller block evaluated at a fixed rate (default 0.01 s,
+  Section VI) with its output held (zero-order hold); the plant integrated between samples
+  by the plant's fixed-step RK4 (:func:`mrpquad_models.rk4_step`, the same right-hand side
+  kernel as the plant block); the jump rule checked at each sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .errors import StateError
+from .hybrid import check_jump, jump_margin, shortest_set
+from .iosys import ClosedLoop
+from .law import LAW_SLICE, control_law_batch
+from .signals import N_STATE, STATE_SLICE
+
+_Q = STATE_SLICE["q"]
+
+
+@dataclass(frozen=True)
+class JumpEvent:
+    """One switch of the MRP set (or, under ``"v2_decrease"``, a refused one is not logged).
+
+    ``t`` is the switching time, ``j`` the jump counter after it, ``h_before``/``h_after``
+    the sets; V2 values as in :class:`~mrpquad_ctrl.hybrid.JumpCheck`.
+    """
+
+    t: float
+    j: int
+    h_before: int
+    h_after: int
+    theta_norm: float
+    V2_before: float
+    V2_after: float
+    V2_mrp_before: float
+    V2_mrp_after: float
+
+
+@dataclass
+class SimResult:
+    """A simulated hybrid arc.
+
+    Attributes
+    ----------
+    kind : {"continuous", "sampled"}
+    t, j : (N,) arrays
+        Hybrid time: ordinary time and jump count. A jump appears as two rows with equal
+        ``t`` and consecutive ``j``.
+    x : (N, 13) array
+        Plant state (``p, v, q, w``).
+    h : (N,) array
+        MRP set in force at each row.
+    ref : (N, 25) array
+        Reference samples.
+    law : (N, N_LAW_OUT) array
+        Law diagnostics at each row (:data:`~mrpquad_ctrl.law.LAW_SLICE`). For the sampled
+        simulator these are exactly the values whose ``T, tau`` were applied (ZOH).
+    jumps : list of JumpEvent
+    termination : str
+        ``"t_final"``, ``"jump_cap"`` or ``"solver_failure: ..."``.
+    dt : float or None
+        Sample period (sampled) or None.
+    """
+
+    kind: str
+    t: np.ndarray
+    j: np.ndarray
+    x: np.ndarray
+    h: np.ndarray
+    ref: np.ndarray
+    law: np.ndarray
+    jumps: list[JumpEvent] = field(default_factory=list)
+    termination: str = "t_final"
+    dt: float | None = None
+
+    def diag(self, name: str) -> np.ndarray:
+        """Column(s) of the law diagnostics, e.g. ``res.diag("theta_err")`` -> (N, 3)."""
+        sl = LAW_SLICE[name]
+        col = self.law[:, sl]
+        return col[:, 0] if sl.stop - sl.start == 1 else col
+
+
+def initial_state(p=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), yaw: float = 0.0, q=None,
+                  w=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Plant state vector from position, velocity, attitude (yaw about z, or a quaternion)."""
+    if q is None:
+        q = (np.cos(yaw / 2.0), 0.0, 0.0, np.sin(yaw / 2.0))
+    x = np.concatenate([np.asarray(p, float), np.asarray(v, float), np.asarray(q, float),
+                        np.asarray(w, float)])
+    if x.shape != (N_STATE,):
+        raise StateError(f"initial state must have {N_STATE} entries, got {x.shape}")
+    return x
+
+
+def _check_x0(x0) -> np.ndarray:
+    x = np.array(x0, dtype=float)
+    if x.shape != (N_STATE,) or not np.all(np.isfinite(x)):
+        raise StateError(f"x0 must be a finite vector of {N_STATE} entries, got {x0!r}")
+    nq = np.linalg.norm(x[_Q])
+    if abs(nq - 1.0) > 1e-6:
+        raise StateError(f"x0 quaternion must be unit norm, got |q| = {nq:.6g}")
+    return x
+
+
+def _measure(cl: ClosedLoop, t: float, x: np.ndarray) -> np.ndarray:
+    """Plant outputs (the controller's measured-state inputs)."""
+    return cl.plant.output(t, x, np.zeros(cl.plant.ninputs))
+
+
+def _diagnostics(cl: ClosedLoop, t, x, h):
+    Y = np.array([_measure(cl, ti, xi) for ti, xi in zip(t, x)])
+    R = cl.trajectory.sample_many(np.asarray(t))
+    return R, control_law_batch(Y, R, np.asarray(h, dtype=float), cl.params)
+
+
+def _jump_event(cl, t, x, h, j, rule, located=False) -> tuple[bool, JumpEvent | None]:
+    """Jump rule at (t, x). ``located``: x is an event root of the jump margin, so the
+    switch is due even if rounding left the margin a hair below zero."""
+    P = cl.params.as_array()
+    y = _measure(cl, t, x)
+    chk = check_jump(y, cl.trajectory.sample(t), h, P, cl.params.delta, rule, located)
+    if not (chk.jump or located):
+        return False, None
+    return True, JumpEvent(t=t, j=j + 1, h_before=h, h_after=-h, theta_norm=chk.theta_norm,
+                           V2_before=chk.V2_before, V2_after=chk.V2_after,
+                           V2_mrp_before=chk.V2_mrp_before, V2_mrp_after=chk.V2_mrp_after)
+
+
+def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
+                    jump_rule: str | None = None, max_jumps: int = 100, log_dt: float = 0.01,
+                    rtol: float = 1e-9, atol: float = 1e-10, method: str = "DOP853",
+                    max_step: float = np.inf) -> SimResult:
+    """Simulate the hybrid closed loop (35): flows by solve_ivp, jumps located as events.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        From :func:`~mrpquad_ctrl.iosys.closed_loop_iosys`.
+    x0 : (13,) array_like
+        Initial plant state.
+    t_final : float
+        End time (s).
+    h0 : {+1, -1}, optional
+        Initial MRP set; default the shortest set at ``x0`` (no initial jump).
+    jump_rule : {"paper", "v2_decrease"}, optional
+        Default ``cl.params.jump_rule``.
+    max_jumps : int
+        Jump cap (Zeno guard); the run stops with ``termination = "jump_cap"``.
+    log_dt : float
+        Spacing of logged rows (s); jumps are logged in addition.
+    rtol, atol, method, max_step
+        Passed to ``solve_ivp``. The jump time is located by scipy's event root finder on
+        the dense output, to about ``rtol`` relative accuracy of the flow.
+    """
+    x = _check_x0(x0)
+    rule = jump_rule or cl.params.jump_rule
+    P = cl.params.as_array()
+    delta = cl.params.delta
+    h = shortest_set(_measure(cl, 0.0, x), cl.trajectory.sample(0.0), P) if h0 is None else h0
+    if h not in (1, -1):
+        raise StateError(f"h0 must be +1 or -1, got {h0!r}")
+    u_dist = np.zeros(cl.sys.ninputs)
+    ts, js, xs, hs, jumps = [0.0], [0], [x.copy()], [h], []
+    t, j, termination, located = 0.0, 0, "t_final", False
+    grid = np.arange(0.0, t_final + 0.5 * log_dt, log_dt)[1:]
+    while True:
+        # Jump priority on the boundary (HyEQ): apply any jump due at the current point.
+        jumped, ev = _jump_event(cl, t, x, h, j, rule, located)
+        located = False
+        if jumped:
+            if j >= max_jumps:
+                termination = "jump_cap"
+                break
+            jumps.append(ev)
+            h, j = -h, j + 1
+            ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
+        if t >= t_final:
+            break
+        hh = h
+
+        def rhs(tt, xx, hh=hh):
+            return cl.sys.dynamics(tt, xx, u_dist, params={"mrp_set": hh})
+
+        def event(tt, xx, hh=hh):
+            return jump_margin(_measure(cl, tt, xx), cl.trajectory.sample(tt), hh, P, delta,
+                               rule)
+
+        event.terminal = True
+        event.direction = 1.0
+        t_eval = grid[grid > t]
+        sol = solve_ivp(rhs, (t, t_final), x, method=method, t_eval=t_eval, events=event,
+                        rtol=rtol, atol=atol, max_step=max_step)
+        ts.extend(sol.t), js.extend([j] * sol.t.size), hs.extend([h] * sol.t.size)
+        xs.extend(sol.y.T)
+        if sol.status == -1:
+            termination = f"solver_failure: {sol.message}"
+            break
+        if sol.status == 1:  # jump set reached
+            t, x = float(sol.t_events[0][0]), sol.y_events[0][0].copy()
+            located = True
+            ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
+            continue
+        t, x = t_final, sol.y[:, -1].copy()
+        if sol.t.size == 0 or sol.t[-1] < t_final:
+            ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
+        break
+    t_arr, x_arr, h_arr = np.array(ts), np.array(xs), np.array(hs)
+    ref, law = _diagnostics(cl, t_arr, x_arr, h_arr)
+    return SimResult("continuous", t_arr, np.array(js), x_arr, h_arr, ref, law, jumps,
+                     termination)
+
+
+def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
+                     substeps: int = 10, h0: int | None = None, jump_rule: str | None = None,
+                     max_jumps: int = 100) -> SimResult:
+    """Sampled-data simulation: controller at rate ``1/dt`` with zero-order hold.
+
+    At each sample ``t_k = k dt``: measure the plant outputs, sample the reference, apply the
+    jump rule (at most one switch per sample), evaluate the controller block
+    (``cl.ctrl.output`` with ``mrp_set = h``), then advance the plant over ``dt`` by
+    ``substeps`` RK4 steps with ``T, tau`` held. Row ``k`` of the result holds the state at
+    ``t_k`` and the law diagnostics whose ``T, tau`` were applied on ``[t_k, t_k + dt)``.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+    x0 : (13,) array_like
+    t_final : float
+    dt : float
+        Sample period (s); default 0.01 as in Section VI.
+    substeps : int
+        RK4 steps of the plant per sample.
+    h0, jump_rule, max_jumps
+        As in :func:`simulate_hybrid`.
+    """
+    from mrpquad_models import get_plant_params, rk4_step
+
+    x = _check_x0(x0)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0, got {dt!r}")
+    pp = get_plant_params(cl.plant)
+    rule = jump_rule or cl.params.jump_rule
+    P = cl.params.as_array()
+    n = round(t_final / dt)
+    h = shortest_set(_measure(cl, 0.0, x), cl.trajectory.sample(0.0), P) if h0 is None else h0
+    if h not in (1, -1):
+        raise StateError(f"h0 must be +1 or -1, got {h0!r}")
+    ts = np.arange(n + 1) * dt
+    R = cl.trajectory.sample_many(ts)
+    X = np.empty((n + 1, N_STATE))
+    H = np.empty(n + 1)
+    jumps: list[JumpEvent] = []
+    j, termination, last = 0, "t_final", n
+    for k in range(n + 1):
+        X[k] = x
+        jumped, ev = _jump_event(cl, ts[k], x, h, j, rule)
+        if jumped:
+            if j >= max_jumps:
+                termination, last = "jump_cap", k
+                H[k] = h
+                break
+            jumps.append(ev)
+            h, j = -h, j + 1
+        H[k] = h
+        if k == n:
+            break
+        y = _measure(cl, ts[k], x)
+        u = cl.ctrl.output(ts[k], [], np.concatenate([y, R[k]]), params={"mrp_set": h})
+        x = rk4_step(x, u[0], u[1:4], dt, substeps, pp)
+    ts, X, H, R = ts[:last + 1], X[:last + 1], H[:last + 1], R[:last + 1]
+    jcount = np.zeros(ts.size, dtype=int)
+    for ev in jumps:
+        jcount[ts >= ev.t - 1e-12] += 1
+    Y = np.array([_measure(cl, ti, xi) for ti, xi in zip(ts, X)])
+    law = control_law_batch(Y, R, H, cl.params)
+    return SimResult("sampled", ts, jcount, X, H, R, law, jumps, termination, dt)
