@@ -203,8 +203,10 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
         t_eval = grid[grid > t]
         sol = solve_ivp(rhs, (t, t_final), x, method=method, t_eval=t_eval, events=event,
                         rtol=rtol, atol=atol, max_step=max_step)
-        ts.extend(sol.t), js.extend([j] * sol.t.size), hs.extend([h] * sol.t.size)
-        xs.extend(sol.y.T)
+        sol_t = np.asarray(sol.t, dtype=float)  # scipy returns [] if no t_eval point was reached
+        sol_y = np.asarray(sol.y, dtype=float).reshape(N_STATE, sol_t.size)
+        ts.extend(sol_t), js.extend([j] * sol_t.size), hs.extend([h] * sol_t.size)
+        xs.extend(sol_y.T)
         if sol.status == -1:
             termination = f"solver_failure: {sol.message}"
             break
@@ -213,8 +215,8 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
             located = True
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
             continue
-        t, x = t_final, sol.y[:, -1].copy()
-        if sol.t.size == 0 or sol.t[-1] < t_final:
+        t, x = t_final, sol_y[:, -1].copy()
+        if sol_t[-1] < t_final:
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
         break
     t_arr, x_arr, h_arr = np.array(ts), np.array(xs), np.array(hs)
