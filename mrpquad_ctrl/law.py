@@ -234,12 +234,15 @@ def law_kernel(x, r, h, P, out):
     w_ex = add(bb, wr)
     dw_ex = add(sub(qrot(qd_c, dbeta), cross(w_ex, bb)), dwr)
     # Paper's option (Section VI): e1, e2 parts from (28)-(29), e3 part from the reference.
+    # Not exact: (29) is applied with this w_d, whose e3 part is not R_d's true rate, so the
+    # e1, e2 parts of dw_pp differ from the derivative of w_pp by a few percent in transients.
     a28 = qrot(qd_c, dalpha)  # (28): w_d x e3 = R_d^T alpha'
     w_pp = (-a28[1], a28[0], wr[2])
     b29 = sub(qrot(qd_c, ddalpha), cross(w_pp, a28))  # (29)
     dw_pp = (-b29[1], b29[0], dwr[2])
-    w_d = axpy(yaw_paper, sub(w_pp, w_ex), w_ex)
-    dw_d = axpy(yaw_paper, sub(dw_pp, dw_ex), dw_ex)
+    # Branch-free selection (yaw_paper is exactly 0 or 1, so each result is one of the two).
+    w_d = add(scale(yaw_paper, w_pp), scale(1.0 - yaw_paper, w_ex))
+    dw_d = add(scale(yaw_paper, dw_pp), scale(1.0 - yaw_paper, dw_ex))
 
     # Attitude error E = R_d^T R (fact 2) as q_err, its MRP in set h (1a/1b), (31).
     q_err = qmul(qd_c, q)
