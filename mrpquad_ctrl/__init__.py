@@ -22,8 +22,24 @@ _LAZY = {
 }
 
 __all__ = [
-    "AssumptionViolation", "ControllerParams", "LAW_SLICE", "LawOutput", "MRPQuadError",
-    "ParameterError", "StateError", "control_law", "control_law_batch", "trajectory", *_LAZY,
+    "LAW_SLICE",
+    "AssumptionViolation",
+    "ClosedLoop",
+    "ControllerParams",
+    "LawOutput",
+    "MRPQuadError",
+    "ParameterError",
+    "SimResult",
+    "StateError",
+    "closed_loop_iosys",
+    "control_law",
+    "control_law_batch",
+    "controller_iosys",
+    "initial_state",
+    "reference_iosys",
+    "simulate_hybrid",
+    "simulate_sampled",
+    "trajectory",
 ]
 __version__ = "0.1.0"
 

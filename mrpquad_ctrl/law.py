@@ -365,24 +365,54 @@ def _check_h(h) -> float:
     return float(h)
 
 
-def _check_inputs(x: np.ndarray, r: np.ndarray) -> None:
-    """Raise StateError for non-finite values or non-unit quaternions (any batch shape)."""
-    if not np.all(np.isfinite(x)):
-        raise StateError("measured state contains NaN or inf")
-    if not np.all(np.isfinite(r)):
-        raise StateError("reference sample contains NaN or inf")
-    nq = np.sqrt(np.sum(x[..., STATE_SLICE["q"]] ** 2, axis=-1))
-    if np.any(np.abs(nq - 1.0) > QUAT_TOL):
-        bad = np.atleast_1d(nq)[np.abs(np.atleast_1d(nq) - 1.0) > QUAT_TOL][0]
-        raise StateError(f"attitude quaternion q must be unit norm (|q| = {bad:.6g})")
-    nr = np.sqrt(np.sum(r[..., REF_SLICE["qr"]] ** 2, axis=-1))
-    if np.any(np.abs(nr - 1.0) > QUAT_TOL):
-        bad = np.atleast_1d(nr)[np.abs(np.atleast_1d(nr) - 1.0) > QUAT_TOL][0]
-        raise StateError(f"reference quaternion qr must be unit norm (|qr| = {bad:.6g})")
+@njit(cache=True, error_model="numpy")
+def _input_status(X, R, tol):
+    """First bad row of a (N, 13) state / (N, 25) reference batch: (code, row) with code 0 ok,
+    1 non-finite state, 2 non-finite reference, 3 |q| != 1, 4 |qr| != 1 (compiled: the
+    validation costs less than the law)."""
+    for i in range(X.shape[0]):
+        for k in range(X.shape[1]):
+            if not np.isfinite(X[i, k]):
+                return 1, i
+        for k in range(R.shape[1]):
+            if not np.isfinite(R[i, k]):
+                return 2, i
+        nq = np.sqrt(X[i, 6] ** 2 + X[i, 7] ** 2 + X[i, 8] ** 2 + X[i, 9] ** 2)
+        if np.abs(nq - 1.0) > tol:
+            return 3, i
+        nr = np.sqrt(R[i, 15] ** 2 + R[i, 16] ** 2 + R[i, 17] ** 2 + R[i, 18] ** 2)
+        if np.abs(nr - 1.0) > tol:
+            return 4, i
+    return 0, 0
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for v in a.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+def _check_inputs(X: np.ndarray, R: np.ndarray) -> None:
+    """Raise StateError for non-finite values or non-unit quaternions in 2-D batches."""
+    code, i = _input_status(X, R, QUAT_TOL)
+    if code == 0:
+        return
+    where = f" (row {i})" if X.shape[0] > 1 else ""
+    if code == 1:
+        raise StateError(f"measured state contains NaN or inf{where}: {X[i]}")
+    if code == 2:
+        raise StateError(f"reference sample contains NaN or inf{where}: {R[i]}")
+    if code == 3:
+        nq = float(np.linalg.norm(X[i, STATE_SLICE["q"]]))
+        raise StateError(f"attitude quaternion q must be unit norm, got |q| = {nq:.6g}{where}")
+    nr = float(np.linalg.norm(R[i, REF_SLICE["qr"]]))
+    raise StateError(f"reference quaternion qr must be unit norm, got |qr| = {nr:.6g}{where}")
 
 
 def _check_outputs(out: np.ndarray) -> None:
-    if not np.all(np.isfinite(out)):
+    if not _all_finite(out):
         raise StateError(
             "control law output is not finite: the state is at the singularity of the chosen "
             "MRP set (error rotation of 360 deg in that set) or |u_p| = 0 (reference violates "
@@ -413,8 +443,7 @@ def control_law(x, r, h: int = 0, params: ControllerParams | None = None) -> Law
     StateError
         NaN/inf input, a zero or non-unit quaternion, a bad ``h``, or a singular evaluation.
     """
-    P = (params or _DEFAULT).as_array()
-    return control_law_fast(x, r, h, P)
+    return control_law_fast(x, r, h, (params or _DEFAULT).as_array())
 
 
 def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
@@ -424,7 +453,7 @@ def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
     if xa.shape != (N_STATE,) or ra.shape != (N_REF,):
         raise StateError(f"x must have shape ({N_STATE},) and r ({N_REF},), "
                          f"got {xa.shape} and {ra.shape}")
-    _check_inputs(xa, ra)
+    _check_inputs(xa.reshape(1, N_STATE), ra.reshape(1, N_REF))
     out = np.empty(N_LAW_OUT)
     law_kernel(xa, ra, _check_h(h), P, out)
     _check_outputs(out)

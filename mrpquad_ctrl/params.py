@@ -24,7 +24,7 @@ def _default_inertia() -> np.ndarray:
     return np.diag([2.24e-3, 2.90e-3, 5.30e-3])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ControllerParams:
     """Gains and model data of the MRP hybrid backstepping law (defaults: Section VI).
 
@@ -96,18 +96,34 @@ class ControllerParams:
         if self.jump_rule not in JUMP_RULES:
             raise ParameterError(f"jump_rule must be one of {JUMP_RULES}, got {self.jump_rule!r}")
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ControllerParams):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # mutable-looking array field; compare with ==
+
     @property
     def accel_bound(self) -> float:
         """Right-hand side of Assumption 1, eq (9): ``g - sqrt(3) (M_p + M_v)`` (m/s^2)."""
         return self.g - math.sqrt(3.0) * (self.M_p + self.M_v)
 
     def as_array(self) -> np.ndarray:
-        """Flat float vector read by the compiled law (layout: :data:`PARAM_LAYOUT`)."""
-        return np.array([
+        """Flat float vector read by the compiled law (layout: :data:`PARAM_LAYOUT`).
+
+        Computed once per (immutable) parameter object and returned read-only.
+        """
+        cached = self.__dict__.get("_array")
+        if cached is not None:
+            return cached
+        arr = np.array([
             self.k_p, self.k_v, self.k_omega, self.k_theta, self.k_b, self.M_p, self.M_v,
             self.delta, self.m, self.g, *self.J.ravel(),
             1.0 if self.yaw_rate == "paper" else 0.0,
         ])
+        arr.setflags(write=False)
+        object.__setattr__(self, "_array", arr)
+        return arr
 
     def replace(self, **changes) -> ControllerParams:
         """A copy with some fields changed (validated again)."""
