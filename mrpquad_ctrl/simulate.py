@@ -24,10 +24,11 @@ from scipy.integrate import solve_ivp
 from .errors import StateError
 from .hybrid import check_jump, jump_margin, shortest_set
 from .iosys import ClosedLoop
-from .law import LAW_SLICE, control_law_batch
+from .law import LAW_SLICE, N_LAW_OUT, control_law_batch, control_law_fast
 from .signals import N_STATE, STATE_SLICE
 
 _Q = STATE_SLICE["q"]
+_TH = LAW_SLICE["theta_err"]
 
 
 @dataclass(frozen=True)
@@ -230,10 +231,10 @@ def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
                      max_jumps: int = 100) -> SimResult:
     """Sampled-data simulation: controller at rate ``1/dt`` with zero-order hold.
 
-    At each sample ``t_k = k dt``: measure the plant outputs, sample the reference, apply the
-    jump rule (at most one switch per sample), evaluate the controller block
-    (``cl.ctrl.output`` with ``mrp_set = h``), then advance the plant over ``dt`` by
-    ``substeps`` RK4 steps with ``T, tau`` held. Row ``k`` of the result holds the state at
+    At each sample ``t_k = k dt``: measure the plant outputs, sample the reference, evaluate
+    the law (the function the controller block ``cl.ctrl`` wraps, with its parameters), apply
+    the jump rule (at most one switch per sample; then the law in the new set), then advance
+    the plant over ``dt`` by ``substeps`` RK4 steps with ``T, tau`` held. Row ``k`` of the result holds the state at
     ``t_k`` and the law diagnostics whose ``T, tau`` were applied on ``[t_k, t_k + dt)``.
 
     Parameters
@@ -264,28 +265,35 @@ def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
     R = cl.trajectory.sample_many(ts)
     X = np.empty((n + 1, N_STATE))
     H = np.empty(n + 1)
+    LAW = np.empty((n + 1, N_LAW_OUT))
     jumps: list[JumpEvent] = []
     j, termination, last = 0, "t_final", n
+    delta = cl.params.delta
     for k in range(n + 1):
         X[k] = x
-        jumped, ev = _jump_event(cl, ts[k], x, h, j, rule)
-        if jumped:
-            if j >= max_jumps:
-                termination, last = "jump_cap", k
-                H[k] = h
-                break
-            jumps.append(ev)
-            h, j = -h, j + 1
-        H[k] = h
+        y = _measure(cl, ts[k], x)
+        # One law evaluation per sample (the call the controller block makes); the other MRP
+        # set is evaluated only inside the jump set, where the rule needs its V2.
+        out = control_law_fast(y, R[k], h, P).flat
+        if out[_TH] @ out[_TH] >= (1.0 + delta) ** 2:
+            chk = check_jump(y, R[k], h, P, delta, rule)
+            if chk.jump:
+                if j >= max_jumps:
+                    termination, last = "jump_cap", k
+                    H[k], LAW[k] = h, out
+                    break
+                jumps.append(JumpEvent(
+                    t=float(ts[k]), j=j + 1, h_before=h, h_after=-h, theta_norm=chk.theta_norm,
+                    V2_before=chk.V2_before, V2_after=chk.V2_after,
+                    V2_mrp_before=chk.V2_mrp_before, V2_mrp_after=chk.V2_mrp_after))
+                h, j = -h, j + 1
+                out = control_law_fast(y, R[k], h, P).flat
+        H[k], LAW[k] = h, out
         if k == n:
             break
-        y = _measure(cl, ts[k], x)
-        u = cl.ctrl.output(ts[k], [], np.concatenate([y, R[k]]), params={"mrp_set": h})
-        x = rk4_step(x, u[0], u[1:4], dt, substeps, pp)
-    ts, X, H, R = ts[:last + 1], X[:last + 1], H[:last + 1], R[:last + 1]
+        x = rk4_step(x, out[0], out[1:4], dt, substeps, pp)  # T, tau held over [t_k, t_k+dt)
+    ts, X, H, R, LAW = ts[:last + 1], X[:last + 1], H[:last + 1], R[:last + 1], LAW[:last + 1]
     jcount = np.zeros(ts.size, dtype=int)
     for ev in jumps:
         jcount[ts >= ev.t - 1e-12] += 1
-    Y = np.array([_measure(cl, ti, xi) for ti, xi in zip(ts, X)])
-    law = control_law_batch(Y, R, H, cl.params)
-    return SimResult("sampled", ts, jcount, X, H, R, law, jumps, termination, dt)
+    return SimResult("sampled", ts, jcount, X, H, R, LAW, jumps, termination, dt)
