@@ -14,8 +14,16 @@ Commands
 
     The metrics table (continuous | sampled) is printed to stdout.
 
-Further commands (``linearize``, ``fmu``, ``cosim``) are meant to be added as sub-parsers in
-:func:`build_parser`, each with a ``_cmd_<name>(args) -> int`` handler.
+``linearize``
+    Trim at hover, linearize and write the gain-analysis report (:mod:`.analysis`).
+``fmu build``
+    Build ``MRPQuadController.fmu`` (and optionally the C plant FMU) and validate them
+    (:mod:`mrpquad_fmu`).
+``cosim``
+    Co-simulate the controller FMU against a plant FMU through fmpy (:mod:`.cosim`).
+
+Each command module provides ``add_<name>_parser(subparsers)``, which registers its
+sub-parser with ``func`` set to its ``run_<name>(args) -> int`` handler.
 
 Exit codes: 0 success; 2 bad command line or input (unknown scenario, a non-positive or
 non-finite number, an infeasible trajectory) -- a one-line message on stderr, no traceback;
@@ -82,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-continuous", action="store_true",
                      help="skip the continuous hybrid run (sampled-data only)")
     sim.set_defaults(func=_cmd_simulate)
+
+    from .analysis import add_linearize_parser
+
+    add_linearize_parser(sub)
     return parser
 
 
