@@ -91,9 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="skip the continuous hybrid run (sampled-data only)")
     sim.set_defaults(func=_cmd_simulate)
 
+    from mrpquad_fmu import add_fmu_parser
+
     from .analysis import add_linearize_parser
 
     add_linearize_parser(sub)
+    add_fmu_parser(sub)
     return parser
 
 

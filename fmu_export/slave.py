@@ -1,0 +1,828 @@
+"""MRPQuadController: the MRP hybrid backstepping law as an FMI 2.0 Co-Simulation slave.
+
+This file is the pythonfmu slave script. :func:`mrpquad_fmu.build_controller_fmu` copies it
+into the FMU's ``resources/`` under a content-hashed module name
+(``mrpquad_controller_<hash>.py``), so two different builds loaded in one process never share a
+module (pythonfmu upstream #228). It is also importable as :mod:`mrpquad_fmu.slave` so the slave
+logic can be unit-tested without an FMI host.
+
+Where the law comes from
+------------------------
+The slave imports the **installed** ``mrpquad_ctrl`` package (``law.control_law_fast``,
+``hybrid.check_jump`` / ``shortest_set``, ``params.ControllerParams``, ``trajectory``): the FMU
+carries no copy of the law. Reasons (DESIGN §5):
+
+* a bundled copy of ``mrpquad_ctrl`` in ``resources/`` would be silently shadowed by a host that
+  already imported the package (the co-simulation master, any Python tool using mrpquad), so
+  the bundled code would not be what runs; and if the FMU were loaded first it would become the
+  host's ``mrpquad_ctrl`` (a partial, possibly stale package) -- both traps are avoided by
+  having exactly one copy per interpreter;
+* the numba kernels then cache where the installed package caches (its ``__pycache__``, or
+  numba's user-wide cache), so a new extraction of the FMU does not recompile (first
+  instantiation on a machine ≈ 5 s with an empty cache, later ones ≈ 0.6 s including the
+  numpy / numba imports of a fresh process, measured on 2 busy cores); only if neither place is writable is ``NUMBA_CACHE_DIR`` pointed into the
+  extracted ``resources/numba_cache`` (``MRPQUAD_FMU_NUMBA_CACHE=resources`` forces that).
+
+The FMU records a fingerprint of the law's source files at build time
+(``resources/mrpquad_fmu_build.json``); at instantiation it compares it with the imported
+package and logs a warning naming both if they differ (the FMU then runs the installed law).
+The interface (variables, value references, exchange semantics) is frozen in this bundled
+script, consistent with the FMU's ``modelDescription.xml``.
+
+Variables (FMI structured names are 1-based; the Python contract of :mod:`mrpquad_ctrl.signals`
+is 0-based: FMU ``p[1]`` is ``p[0]``, ``q[1]`` the scalar part ``q[0]``, ...)
+------------------------------------------------------------------------------------------------
+inputs (Real, continuous)
+    measured state ``p[1..3]`` (m), ``v[1..3]`` (m/s), ``q[1..4]`` (unit quaternion body ->
+    inertial, Hamilton, scalar first; start 1, 0, 0, 0), ``w[1..3]`` (rad/s, body); reference
+    ``pd[1..3]``, ``vd[1..3]``, ``ad[1..3]``, ``jd[1..3]``, ``sd[1..3]``, ``qr[1..4]`` (start
+    identity), ``wr[1..3]``, ``dwr[1..3]`` (read only when ``reference = external``).
+outputs (discrete: piecewise constant between communication points)
+    ``T`` (N), ``tau[1..3]`` (N m), diagnostics ``p_err_norm`` (m), ``theta_err_norm``,
+    ``V2``, and the Integers ``mrp_set`` (+1 / -1) and ``n_jumps``.
+parameters
+    tunable (a change takes effect at the next doStep, after validation; an invalid value makes
+    that doStep return ``fmi2Discard`` with the message): gains ``k_p, k_v, k_omega, k_theta,
+    k_b, M_p, M_v, delta``, the model ``m, Jxx, Jyy, Jzz, Jxy, Jxz, Jyz, g``, the Integers
+    ``jump_rule`` (1 paper, 2 v2_decrease) and ``yaw_rate`` (1 exact, 2 paper); fixed
+    (structural, set before ``fmi2ExitInitializationMode``): ``reference`` (1 external, 2 the
+    paper's trajectory, 3 hover), ``hover_x, hover_y, hover_z, hover_yaw`` and
+    ``mrp_set_start`` (0 shortest set, +1, -1). With ``reference`` 2 or 3 the FMU needs only
+    the measured-state inputs.
+
+Exchange semantics (one communication step ``[t, t + dt)``)
+---------------------------------------------------------
+``doStep(t, dt)`` reads the inputs currently set (the measured state at ``t`` and, if external,
+the reference at ``t``; otherwise it samples its own reference at ``t``), lifts the measured
+and reference quaternions to the sign continuous with the previous step, applies the jump rule
+(at most one switch of the MRP set), evaluates the law and sets the outputs. A master holds
+those outputs over ``[t, t + dt)``: with the order *plant outputs -> controller inputs ->
+controller doStep(t) -> controller outputs -> plant inputs -> plant doStep(t)* this is exactly
+the sampled-data loop of :func:`mrpquad_ctrl.simulate_sampled`. In FMI terms the outputs have
+no direct feedthrough (``ModelStructure/Outputs`` dependencies are empty): they change only in
+doStep. During initialization the outputs are computed from the current inputs (a preview in
+the initial MRP set, no memory committed), so a master that propagates initial values
+(e.g. libcosim) starts with consistent commands.
+
+Hybrid memory (the FMU state)
+-----------------------------
+The MRP set ``h`` (0 until the first step, which picks ``mrp_set_start`` or the shortest set),
+the jump counter, and the last measured and reference quaternions used for the sign lift.
+``fmi2GetFMUstate`` / ``fmi2SetFMUstate`` (and serialisation) cover all of it together with
+every variable value.
+
+Errors
+------
+A NaN / inf input, a non-unit quaternion or a singular evaluation makes doStep return
+``fmi2Discard`` with an error message in the log; outputs and memory keep their last values
+and the instance stays usable. Invalid parameters (e.g. ``k_v = 5``) fail
+``fmi2ExitInitializationMode`` with a message naming the parameter; pythonfmu 0.7.0 reports
+every Python exception as ``fmi2Fatal`` (it has no path to ``fmi2Error``); a later doStep of
+that instance is discarded with the same message, and terminate / free stay safe. An invalid
+tunable change during the run makes the next doStep return ``fmi2Discard`` with the message.
+
+Process exit
+------------
+pythonfmu 0.7.0's binary double-frees a static at process exit (Linux), which aborts roughly
+every second Python process that used the FMU *after* its work is done; the slave registers an
+``atexit`` hook that defuses it (:func:`_guard_pythonfmu_exit`).
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import importlib.util
+import json
+import math
+import os
+import sys
+import uuid
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Integer, Real
+
+#: Source files of mrpquad_ctrl the controller FMU executes (law, jump rule, parameters,
+#: references and their helpers); their hash is the build fingerprint.
+LAW_SOURCES = ("law.py", "hybrid.py", "params.py", "rotations.py", "signals.py", "errors.py",
+               "trajectory.py")
+BUILD_INFO_FILE = "mrpquad_fmu_build.json"
+MODEL_NAME = "MRPQuadController"
+
+
+def _writable_dir(d: Path) -> bool:
+    """Whether files can be created in ``d`` (created if missing)."""
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / f".mrpquad_probe_{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
+def _configure_numba_cache(resources: Path) -> str:
+    """Make sure the law's numba kernels can cache; return where (for the log).
+
+    Must run before ``mrpquad_ctrl.law`` is first imported in the process (the cache locator is
+    chosen when the ``@njit(cache=True)`` decorators run). Order: ``NUMBA_CACHE_DIR`` if set;
+    the installed package's ``__pycache__``; numba's user-wide cache; else (or with
+    ``MRPQUAD_FMU_NUMBA_CACHE=resources``) ``<resources>/numba_cache``.
+    """
+    if "mrpquad_ctrl.law" in sys.modules:
+        return "host process (law already imported)"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return f"NUMBA_CACHE_DIR={os.environ['NUMBA_CACHE_DIR']}"
+    target = None
+    if os.environ.get("MRPQUAD_FMU_NUMBA_CACHE", "") == "resources":
+        target = resources / "numba_cache"
+    else:
+        spec = importlib.util.find_spec("mrpquad_ctrl")
+        if spec is not None and spec.origin and _writable_dir(Path(spec.origin).parent
+                                                              / "__pycache__"):
+            return "package __pycache__"
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        if _writable_dir(Path(xdg) / "numba"):
+            return "numba user-wide cache"
+        target = resources / "numba_cache"
+    target.mkdir(parents=True, exist_ok=True)
+    if "numba" in sys.modules:
+        import numba
+
+        numba.config.CACHE_DIR = str(target)
+    else:
+        os.environ["NUMBA_CACHE_DIR"] = str(target)
+    return f"FMU resources ({target})"
+
+
+_EXIT_GUARDED: set[str] = set()
+
+
+def _guard_pythonfmu_exit(resources: Path) -> str:
+    """Work around pythonfmu 0.7's double free at process exit (Linux, Python host).
+
+    The FMU binary keeps its ``PyState`` in a static ``std::shared_ptr`` and also resets it
+    from an ELF destructor (``finalizePythonInterpreter``). The binary exports GNU-unique
+    symbols, so ``dlclose`` never unloads it; at process exit the C++ static destructor runs
+    first and the ELF destructor then releases the already destroyed pointer a second time:
+    a double free that glibc reports ("corrupted double-linked list", SIGABRT) in about half
+    of the runs, *after* the host's work is done (measured with valgrind; an exit code 134 in
+    CI). Calling the exported ``finalizePythonInterpreter`` from a Python ``atexit`` hook
+    resets the pointer while everything is alive, so both exit-time releases become no-ops.
+    Live instances hold their own reference, and in a Python host ``PyState`` owns no
+    interpreter (its worker thread has already returned), so the call has no other effect.
+    Skipped when the interpreter is embedded in a non-Python host (``/proc/self/exe`` is not
+    ``sys.executable``): there pythonfmu itself finalizes Python in that destructor.
+    """
+    if not sys.platform.startswith("linux"):
+        return "exit guard: not needed on this platform"
+    lib = resources.parent / "binaries" / "linux64" / f"{MODEL_NAME}.so"
+    key = str(lib)
+    if key in _EXIT_GUARDED:
+        return "exit guard: installed"
+    if not lib.is_file():
+        return "exit guard: not packaged"
+    try:
+        embedded = os.path.realpath("/proc/self/exe") != os.path.realpath(sys.executable)
+    except OSError:
+        embedded = True
+    if embedded:
+        return "exit guard: skipped (embedded interpreter)"
+    import atexit
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(key).finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return "exit guard: unavailable (binary without finalizePythonInterpreter)"
+    fn.argtypes, fn.restype = [], None
+    atexit.register(fn)
+    _EXIT_GUARDED.add(key)
+    return "exit guard: installed"
+
+
+def law_fingerprint(package_dir: Path | None = None) -> str:
+    """sha256 of :data:`LAW_SOURCES` of the ``mrpquad_ctrl`` package (the installed one)."""
+    if package_dir is None:
+        spec = importlib.util.find_spec("mrpquad_ctrl")
+        package_dir = Path(spec.origin).parent
+    h = hashlib.sha256()
+    for name in LAW_SOURCES:
+        h.update(name.encode())
+        h.update((Path(package_dir) / name).read_bytes())
+    return h.hexdigest()
+
+
+# --------------------------------------------------------------------------------------
+# Interface table. Order = value reference = index in ModelVariables - 1.
+# --------------------------------------------------------------------------------------
+
+_XYZ = ("x", "y", "z")
+_Q = ("scalar part", "vector x", "vector y", "vector z")
+
+#: Integer code tables: name -> ((item, description), ...), coded 1, 2, ... (Integer, not FMI
+#: Enumeration variables: OSP libcosim ignores Enumeration variables and cannot set them
+#: from an SSP, so these are Integers with min/max and the codes in their description).
+CODES: dict[str, tuple[tuple[str, str], ...]] = {
+    "JumpRule": (("paper", "switch when |theta_err| >= 1 + delta (eq 35d)"),
+                 ("v2_decrease", "switch only if additionally the physical V2 drops")),
+    "YawRate": (("exact", "e3 part of omega_d is the true rate of R_d (DESIGN §3 fact 5)"),
+                ("paper", "e3 part of omega_d from the reference yaw rate (Section VI)")),
+    "Reference": (("external", "reference from the pd ... dwr inputs"),
+                  ("paper", "internal: the trajectory of eqs (45)-(46)"),
+                  ("hover", "internal: hover at (hover_x, hover_y, hover_z), yaw hover_yaw")),
+}
+
+#: Units used: name -> SI base-unit exponents.
+UNITS: dict[str, dict[str, int]] = {
+    "1": {},
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m/s3": {"m": 1, "s": -3},
+    "m/s4": {"m": 1, "s": -4},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+}
+
+
+class Var:
+    """One scalar variable of the interface."""
+
+    __slots__ = ("causality", "codes", "description", "name", "start", "type", "unit",
+                 "variability", "vr")
+
+    def __init__(self, name, type_, causality, variability, start, unit, description,
+                 codes=None):
+        self.name = name
+        self.type = type_  # "Real" | "Integer"
+        self.causality = causality  # "input" | "output" | "parameter"
+        self.variability = variability  # "continuous" | "discrete" | "fixed" | "tunable"
+        self.start = start
+        self.unit = unit
+        self.description = description
+        self.codes = codes  # key of CODES for coded Integer parameters
+        self.vr = -1
+
+
+def _vec(block, n, causality, unit, what, start=None, contract=None):
+    out = []
+    for i in range(n):
+        comp = _Q[i] if n == 4 else _XYZ[i]
+        s = 0.0 if start is None else start[i]
+        out.append(Var(f"{block}[{i + 1}]", "Real", causality, "continuous", s, unit,
+                       f"{what}, {comp} (Python contract {contract or block}[{i}])"))
+    return out
+
+
+def _interface() -> list[Var]:
+    ident = (1.0, 0.0, 0.0, 0.0)
+    v: list[Var] = []
+    # measured state x (13), then reference r (25): the order of mrpquad_ctrl.signals
+    v += _vec("p", 3, "input", "m", "measured position, inertial frame (z up)")
+    v += _vec("v", 3, "input", "m/s", "measured velocity, inertial frame")
+    v += _vec("q", 4, "input", "1", "measured attitude quaternion body->inertial "
+              "(Hamilton, scalar first, unit norm)", ident)
+    v += _vec("w", 3, "input", "rad/s", "measured angular velocity, body frame")
+    v += _vec("pd", 3, "input", "m", "reference position p_d (used if reference=external)")
+    v += _vec("vd", 3, "input", "m/s", "reference velocity p_d'")
+    v += _vec("ad", 3, "input", "m/s2", "reference acceleration p_d''")
+    v += _vec("jd", 3, "input", "m/s3", "reference jerk p_d'''")
+    v += _vec("sd", 3, "input", "m/s4", "reference snap p_d''''")
+    v += _vec("qr", 4, "input", "1", "reference attitude R_r as a unit quaternion", ident)
+    v += _vec("wr", 3, "input", "rad/s", "reference body angular velocity (R_r' = R_r [wr]x)")
+    v += _vec("dwr", 3, "input", "rad/s2", "derivative of wr")
+    # outputs
+    v.append(Var("T", "Real", "output", "discrete", None, "N",
+                 "thrust command along body z, eq (15), held over the step"))
+    for i in range(3):
+        v.append(Var(f"tau[{i + 1}]", "Real", "output", "discrete", None, "N.m",
+                     f"body torque command {_XYZ[i]}, eq (34), held over the step "
+                     f"(Python contract tau[{i}])"))
+    v.append(Var("p_err_norm", "Real", "output", "discrete", None, "m",
+                 "position error norm |p - p_d| at the step start"))
+    v.append(Var("theta_err_norm", "Real", "output", "discrete", None, "1",
+                 "MRP attitude error norm |theta~| in the set in force"))
+    v.append(Var("mrp_set", "Integer", "output", "discrete", None, "",
+                 "MRP set in force over the step: +1 original, -1 shadow"))
+    v.append(Var("V2", "Real", "output", "discrete", None, "1",
+                 "Lyapunov function V2 of eq (36) at the step start"))
+    v.append(Var("n_jumps", "Integer", "output", "discrete", None, "",
+                 "number of MRP-set switches so far"))
+    # parameters: gains (tunable)
+    gains = (("k_p", 6.0, "position gain of eq (16), > 0"),
+             ("k_v", 3.0, "velocity gain of eq (16), 0 < k_v < 4"),
+             ("k_omega", 0.01, "angular-rate error gain of eq (34), > 0"),
+             ("k_theta", 100.0, "MRP error gain of eq (32), > 0"),
+             ("k_b", 0.001, "backstepping weight of V1 in V2, eq (36), > 0"),
+             ("M_p", 1.0, "saturation level of sigma_p, eq (16), > 0"),
+             ("M_v", 1.0, "saturation level of sigma_v, eq (16), > 0"),
+             ("delta", 0.06, "hysteresis of the MRP switch, eq (35), > 0"))
+    for name, s, d in gains:
+        unit = "m/s2" if name in ("M_p", "M_v") else "1"
+        v.append(Var(name, "Real", "parameter", "tunable", s, unit, d))
+    v.append(Var("jump_rule", "Integer", "parameter", "tunable", 1, "",
+                 "jump rule: 1 paper (switch when |theta_err| >= 1 + delta, eq 35d), "
+                 "2 v2_decrease (switch only if also the physical V2 drops)", "JumpRule"))
+    # model (tunable as well: a change is validated at the next doStep)
+    v.append(Var("m", "Real", "parameter", "tunable", 0.46, "kg", "vehicle mass assumed, > 0"))
+    for name, s in (("Jxx", 2.24e-3), ("Jyy", 2.90e-3), ("Jzz", 5.30e-3), ("Jxy", 0.0),
+                    ("Jxz", 0.0), ("Jyz", 0.0)):
+        v.append(Var(name, "Real", "parameter", "tunable", s, "kg.m2",
+                     f"inertia tensor entry {name[1:]} assumed (body frame, SPD)"))
+    v.append(Var("g", "Real", "parameter", "tunable", 9.81, "m/s2", "gravity, > 0"))
+    v.append(Var("yaw_rate", "Integer", "parameter", "tunable", 1, "",
+                 "e3 part of omega_d: 1 exact (true rate of R_d), 2 paper (reference yaw "
+                 "rate, Section VI)", "YawRate"))
+    v.append(Var("reference", "Integer", "parameter", "fixed", 1, "",
+                 "reference source: 1 external (the pd..dwr inputs), 2 paper (internal "
+                 "trajectory of eqs 45-46), 3 hover (internal, at hover_x/y/z, hover_yaw)",
+                 "Reference"))
+    for name, s, unit, d in (("hover_x", 0.0, "m", "hover point x (reference=hover)"),
+                             ("hover_y", 0.0, "m", "hover point y (reference=hover)"),
+                             ("hover_z", 1.0, "m", "hover point z (reference=hover)"),
+                             ("hover_yaw", 0.0, "rad", "hover yaw (reference=hover)")):
+        v.append(Var(name, "Real", "parameter", "fixed", s, unit, d))
+    v.append(Var("mrp_set_start", "Integer", "parameter", "fixed", 0, "",
+                 "initial MRP set: 0 the shortest set at the first step, +1 or -1"))
+    for i, var in enumerate(v):
+        var.vr = i
+    return v
+
+
+VARIABLES: list[Var] = _interface()
+VR: dict[str, int] = {var.name: var.vr for var in VARIABLES}
+_N_X, _N_R = 13, 25
+_VR_T = VR["T"]
+_VR_PERR, _VR_THERR, _VR_V2 = VR["p_err_norm"], VR["theta_err_norm"], VR["V2"]
+_VR_H, _VR_NJ = VR["mrp_set"], VR["n_jumps"]
+_GAINS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta")
+_J_NAMES = ("Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz")
+
+# set permissions: 0 free (input), 1 tunable parameter, 2 fixed parameter, 3 not settable
+_PERM = [0 if v.causality == "input" else 1 if v.variability == "tunable"
+         else 2 if v.causality == "parameter" else 3 for v in VARIABLES]
+_IS_REAL = [v.type == "Real" for v in VARIABLES]
+_IS_INT = [v.type == "Integer" for v in VARIABLES]
+
+
+def model_description(model_name: str = MODEL_NAME, guid: str | None = None,
+                      options: dict | None = None) -> Element:
+    """The complete ``modelDescription.xml`` (units, starts, model structure)."""
+    from pythonfmu._version import __version__ as pfmu_version
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": model_name,
+        "guid": guid or f"{{{uuid.uuid4()}}}",
+        "description": "MRP-based hybrid backstepping trajectory-tracking controller for "
+                       "quadrotors (sampled-data, 1 evaluation per communication step)",
+        "author": "mrpquad", "version": _mrpquad_version(),
+        "generationTool": f"mrpquad_fmu (pythonfmu {pfmu_version})",
+        "generationDateAndTime": now.isoformat(timespec="seconds").replace("+00:00", "Z"),
+        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
+    cs = {"modelIdentifier": model_name, "needsExecutionTool": "true",
+          "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+          "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
+          "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"}
+    cs.update({k: str(v).lower() for k, v in (options or {}).items()})
+    SubElement(root, "CoSimulation", cs)
+    units = SubElement(root, "UnitDefinitions")
+    for name, exps in UNITS.items():
+        u = SubElement(units, "Unit", {"name": name})
+        SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
+    cats = SubElement(root, "LogCategories")
+    for cat, desc in Fmi2Slave.log_categories.items():
+        SubElement(cats, "Category", {"name": cat, "description": desc})
+    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "60.0",
+                                           "stepSize": "0.01"})
+    mv = SubElement(root, "ModelVariables")
+    for var in VARIABLES:
+        a = {"name": var.name, "valueReference": str(var.vr), "description": var.description,
+             "causality": var.causality, "variability": var.variability}
+        if var.causality == "parameter":
+            a["initial"] = "exact"
+        elif var.causality == "output":
+            a["initial"] = "calculated"
+        sv = SubElement(mv, "ScalarVariable", a)
+        t = {}
+        if var.codes:
+            t["min"], t["max"] = "1", str(len(CODES[var.codes]))
+        elif var.name == "mrp_set_start":
+            t["min"], t["max"] = "-1", "1"
+        if var.unit:
+            t["unit"] = var.unit
+        if var.start is not None:
+            t["start"] = f"{var.start:.17g}" if var.type == "Real" else str(var.start)
+        SubElement(sv, var.type, t)
+    ms = SubElement(root, "ModelStructure")
+    outs = SubElement(ms, "Outputs")
+    inits = SubElement(ms, "InitialUnknowns")
+    for var in VARIABLES:
+        if var.causality == "output":
+            # no direct feedthrough: an output changes only in doStep
+            SubElement(outs, "Unknown", {"index": str(var.vr + 1), "dependencies": ""})
+            # computed from the inputs and parameters during initialization
+            SubElement(inits, "Unknown", {"index": str(var.vr + 1)})
+    return root
+
+
+def _mrpquad_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mrpquad")
+    except PackageNotFoundError:  # not installed as a distribution
+        return "unknown"
+
+
+# --------------------------------------------------------------------------------------
+# The slave
+# --------------------------------------------------------------------------------------
+
+
+class MRPQuadController(Fmi2Slave):
+    """FMI 2.0 Co-Simulation slave running :func:`mrpquad_ctrl.law.control_law_fast`."""
+
+    author = "mrpquad"
+    description = "MRP hybrid backstepping quadrotor controller"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = MODEL_NAME
+        res = kwargs.get("resources")
+        self._resources = Path(res) if res else Path(__file__).resolve().parent
+        cache_note = _configure_numba_cache(self._resources)
+        try:
+            import numpy as np
+
+            from mrpquad_ctrl.errors import MRPQuadError  # noqa: F401  (import check)
+            from mrpquad_ctrl.hybrid import check_jump, shortest_set
+            from mrpquad_ctrl.law import LAW_SLICE, control_law_fast
+            from mrpquad_ctrl.params import JUMP_RULES, YAW_RATE_MODES, ControllerParams
+            from mrpquad_ctrl.trajectory import Hover, PaperTrajectory
+        except ImportError as exc:
+            raise ImportError(
+                f"{MODEL_NAME}.fmu runs the control law of the Python package mrpquad "
+                f"(mrpquad_ctrl), which the host's Python cannot import ({exc}); install "
+                f"mrpquad (with numpy, scipy and numba) into the interpreter at "
+                f"{sys.executable} / sys.path {sys.path}") from exc
+        self._np = np
+        self._law = control_law_fast
+        self._check_jump = check_jump
+        self._shortest_set = shortest_set
+        self._Params = ControllerParams
+        self._jump_rules = JUMP_RULES
+        self._yaw_modes = YAW_RATE_MODES
+        self._traj_classes = (PaperTrajectory, Hover)
+        self._th = LAW_SLICE["theta_err"]
+        self._pe = LAW_SLICE["p_err"]
+        self._v2 = LAW_SLICE["V2"].start
+        self._hidx = LAW_SLICE["h"].start
+
+        self._val: list = [v.start if v.start is not None else (0.0 if v.type == "Real" else 0)
+                           for v in VARIABLES]
+        self._mode = "instantiated"
+        self._prm = None  # ControllerParams in force
+        self._P = None  # its as_array()
+        self._dirty = True  # tunable parameters changed since the last validation
+        self._traj = None  # internal reference (None: external)
+        self._h = 0  # hybrid memory: MRP set (0 = not chosen yet)
+        self._n_jumps = 0
+        self._q_prev = None  # last measured quaternion after the sign lift
+        self._qr_prev = None  # last reference quaternion after the sign lift
+        self._preview_stale = True
+        for var in VARIABLES:
+            self._register(var)
+        self._notes = [f"numba cache: {cache_note}", _guard_pythonfmu_exit(self._resources)]
+        self._check_build_info()
+
+    # ---- registration (pythonfmu bookkeeping; the hot paths below bypass it) ------------
+    def _register(self, var: Var) -> None:
+        vr = var.vr
+        caus = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
+                "parameter": Fmi2Causality.parameter}[var.causality]
+        varb = getattr(Fmi2Variability, var.variability)
+        cls = Real if var.type == "Real" else Integer
+
+        def getter(vr=vr):
+            return self._val[vr]
+
+        def setter(value, vr=vr):
+            self._set_checked(vr, value)
+
+        self.register_variable(cls(var.name, causality=caus, variability=varb,
+                                   description=var.description, getter=getter,
+                                   setter=None if var.causality == "output" else setter),
+                               nested=False)
+
+    def to_xml(self, model_options: dict | None = None) -> Element:
+        return model_description(self.modelName, f"{{{self.guid}}}", model_options)
+
+    def _check_build_info(self) -> None:
+        info_path = self._resources / BUILD_INFO_FILE
+        try:
+            info = json.loads(info_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return  # not packaged (unit tests import this module directly)
+        try:
+            now = law_fingerprint()
+        except (OSError, AttributeError) as exc:  # pragma: no cover - unreadable package
+            self._notes.append(f"cannot fingerprint the installed mrpquad_ctrl: {exc}")
+            return
+        if now != info.get("law_fingerprint"):
+            msg = (f"the installed mrpquad_ctrl law (fingerprint {now[:12]}, mrpquad "
+                   f"{_mrpquad_version()}) differs from the one this FMU was built with "
+                   f"({str(info.get('law_fingerprint'))[:12]}, mrpquad "
+                   f"{info.get('mrpquad_version')}); running the installed law")
+            self._notes.append(msg)
+            self.log(msg, Fmi2Status.warning)
+
+    # ---- errors ------------------------------------------------------------------------
+    def _pin_before_raise(self) -> None:
+        """Compensate pythonfmu 0.7's reference-count bug before raising into it.
+
+        On a Python exception the binary calls ``cleanPyObject()``, which drops its
+        references to the slave class, the instance and the log queue without clearing the
+        pointers; ``fmi2FreeInstance`` drops them again. The second release frees objects
+        still in use and the interpreter crashes later (SIGSEGV in the garbage collector at
+        exit, measured in about 2 of 3 runs after one failed initialization). One extra
+        reference per raise, taken here, balances the first release: the instance stays valid
+        until ``fmi2FreeInstance`` (so terminate / free after an error are safe). Were the bug
+        fixed, this would leak one instance per error, nothing worse.
+        """
+        import ctypes
+
+        incref = ctypes.PYFUNCTYPE(None, ctypes.py_object)(("Py_IncRef", ctypes.pythonapi))
+        for obj in (type(self), self, self.log_queue):
+            incref(obj)
+
+    def _fail(self, exc_type: type[Exception], msg: str) -> Exception:
+        """Log ``msg`` as an error and return the exception to raise.
+
+        pythonfmu turns a raised exception into ``fmi2Fatal`` with the text "unknown error",
+        so the message must reach the host through the log first.
+        """
+        self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
+        self._pin_before_raise()
+        return exc_type(msg)
+
+    # ---- value access ------------------------------------------------------------------
+
+    def _set_checked(self, vr: int, value) -> None:
+        var = VARIABLES[vr]
+        perm = _PERM[vr]
+        if perm == 3:
+            raise self._fail(ValueError, f"variable {var.name!r} (causality {var.causality}) "
+                                         f"cannot be set")
+        if perm == 2 and self._mode not in ("instantiated", "init"):
+            raise self._fail(ValueError, f"fixed parameter {var.name!r} can only be set before "
+                                         f"fmi2ExitInitializationMode")
+        if var.type == "Real":
+            value = float(value)
+        else:
+            value = int(value)
+            if var.codes and not 1 <= value <= len(CODES[var.codes]):
+                items = ", ".join(f"{k + 1} {i}" for k, (i, _) in enumerate(CODES[var.codes]))
+                raise self._fail(ValueError, f"{var.name} must be one of {items}; got {value}")
+        self._val[vr] = value
+        if perm:
+            self._dirty = True
+        self._preview_stale = True
+
+    def _not_type(self, vr: int, typ: str) -> Exception:
+        return self._fail(TypeError, f"variable {VARIABLES[vr].name!r} is not of type {typ}")
+
+    def set_real(self, vrs, values):
+        val = self._val
+        for vr, value in zip(vrs, values):
+            if _PERM[vr] == 0 and _IS_REAL[vr]:
+                val[vr] = value
+            elif _IS_REAL[vr]:
+                self._set_checked(vr, value)
+            else:
+                raise self._not_type(vr, "Real")
+        self._preview_stale = True
+
+    def set_integer(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            if not _IS_INT[vr]:
+                raise self._not_type(vr, "Integer")
+            self._set_checked(vr, value)
+
+    def _maybe_preview(self) -> None:
+        if self._mode == "init" and self._preview_stale:
+            self._preview()
+
+    def get_real(self, vrs):
+        self._maybe_preview()
+        val = self._val
+        out = []
+        for vr in vrs:
+            if not _IS_REAL[vr]:
+                raise self._not_type(vr, "Real")
+            out.append(val[vr])
+        return out
+
+    def get_integer(self, vrs):
+        self._maybe_preview()
+        out = []
+        for vr in vrs:
+            if not _IS_INT[vr]:
+                raise self._not_type(vr, "Integer")
+            out.append(self._val[vr])
+        return out
+
+    # ---- parameters --------------------------------------------------------------------
+    def _build_params(self):
+        """Validated ControllerParams from the parameter values (raises ParameterError)."""
+        val = self._val
+        Jxx, Jyy, Jzz, Jxy, Jxz, Jyz = (val[VR[n]] for n in _J_NAMES)
+        J = [[Jxx, Jxy, Jxz], [Jxy, Jyy, Jyz], [Jxz, Jyz, Jzz]]
+        return self._Params(
+            **{n: val[VR[n]] for n in _GAINS}, m=val[VR["m"]], J=J, g=val[VR["g"]],
+            yaw_rate=self._yaw_modes[val[VR["yaw_rate"]] - 1],
+            jump_rule=self._jump_rules[val[VR["jump_rule"]] - 1])
+
+    def _refresh_params(self) -> None:
+        """Validate changed parameters and rebuild the parameter vector and the internal
+        reference (its Assumption-1 check depends on ``M_p``, ``M_v``, ``g``).
+
+        Nothing is committed if validation fails (raises ``ValueError``); the parameters then
+        stay flagged as changed, so every later evaluation reports the problem again.
+        """
+        if self._dirty or self._prm is None:
+            prm = self._build_params()
+            traj = self._build_trajectory(prm)
+            self._prm, self._P, self._traj = prm, prm.as_array(), traj
+            self._dirty = False
+
+    def _build_trajectory(self, prm):
+        """The internal reference selected by ``reference`` (None: external inputs)."""
+        ref = CODES["Reference"][self._val[VR["reference"]] - 1][0]
+        paper_cls, hover_cls = self._traj_classes
+        if ref == "paper":
+            return paper_cls(M_p=prm.M_p, M_v=prm.M_v, g=prm.g)
+        if ref == "hover":
+            val = self._val
+            return hover_cls(position=(val[VR["hover_x"]], val[VR["hover_y"]],
+                                       val[VR["hover_z"]]),
+                             yaw=val[VR["hover_yaw"]], M_p=prm.M_p, M_v=prm.M_v, g=prm.g)
+        return None
+
+    # ---- FMI life cycle ----------------------------------------------------------------
+    def enter_initialization_mode(self):
+        self._mode = "init"
+        self._preview_stale = True
+
+    def exit_initialization_mode(self):
+        try:
+            h0 = self._val[VR["mrp_set_start"]]
+            if h0 not in (-1, 0, 1):
+                raise ValueError(f"mrp_set_start must be 0 (shortest set), +1 or -1, got {h0}")
+            self._dirty = True
+            self._refresh_params()
+        except ValueError as exc:
+            self._mode = "not initialized (invalid parameters)"
+            self.log(f"{self.instance_name}: invalid parameters: {exc}", Fmi2Status.error)
+            self._pin_before_raise()
+            raise
+        for note in self._notes:
+            self.log(note, Fmi2Status.ok)
+        self._preview()
+        self._mode = "step"
+
+    def _inputs(self, t: float):
+        """Measured state and reference sample (numpy) at time t, before the sign lift."""
+        np = self._np
+        val = self._val
+        x = np.array(val[0:_N_X], dtype=float)
+        if self._traj is None:
+            r = np.array(val[_N_X:_N_X + _N_R], dtype=float)
+        else:
+            r = self._traj.sample(t)
+        return x, r
+
+    def _preview(self) -> None:
+        """Outputs from the current inputs during initialization (no memory committed)."""
+        self._preview_stale = False
+        try:
+            self._refresh_params()
+            t0 = getattr(self, "_start_time", 0.0)
+            x, r = self._inputs(t0)
+            h = self._h or self._val[VR["mrp_set_start"]] or 0
+            out = self._law(x, r, h, self._P).flat
+        except ValueError as exc:
+            self.log(f"initial outputs not computed: {exc}", Fmi2Status.warning)
+            return
+        self._write_outputs(out, int(out[self._hidx]), self._n_jumps)
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = float(start_time)
+
+    def _write_outputs(self, flat, h: int, n_jumps: int) -> None:
+        val = self._val
+        val[_VR_T:_VR_T + 4] = flat[0:4].tolist()
+        pe = flat[self._pe]
+        th = flat[self._th]
+        val[_VR_PERR] = math.sqrt(float(pe @ pe))
+        val[_VR_THERR] = math.sqrt(float(th @ th))
+        val[_VR_V2] = float(flat[self._v2])
+        val[_VR_H] = h
+        val[_VR_NJ] = n_jumps
+
+    def do_step(self, current_time, step_size):
+        if self._mode != "step":
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s discarded: the "
+                     f"instance is {self._mode} (fmi2ExitInitializationMode must succeed "
+                     f"first)", Fmi2Status.error)
+            return False
+        try:
+            return self._step(current_time)
+        except Exception as exc:
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "
+                     f"{type(exc).__name__}: {exc}", Fmi2Status.fatal)
+            self._pin_before_raise()
+            raise
+
+    def _step(self, current_time: float) -> bool:
+        """One communication step (see the module docs); False = discarded."""
+        np = self._np
+        try:
+            self._refresh_params()
+            x, r = self._inputs(current_time)
+            # sign lift: keep q and qr continuous with the previous step (a host or plant may
+            # deliver the antipodal quaternion; the MRP set h only means something for a
+            # continuous q_err = q_d* (x) q)
+            q = x[6:10]
+            if self._q_prev is not None and float(q @ self._q_prev) < 0.0:
+                x[6:10] = -q
+            qr = r[15:19]
+            if self._qr_prev is not None and float(qr @ self._qr_prev) < 0.0:
+                r[15:19] = -qr
+            P = self._P
+            h = self._h
+            if h == 0:
+                h0 = self._val[VR["mrp_set_start"]]
+                h = h0 if h0 else self._shortest_set(x, r, P)
+            n_jumps = self._n_jumps
+            out = self._law(x, r, h, P).flat
+            th = out[self._th]
+            # the jump rule is hybrid.check_jump (as in simulate_sampled); it is consulted
+            # only near the jump set, where it re-evaluates |theta_err| itself
+            if math.sqrt(float(th @ th)) >= 1.0 + self._prm.delta - 1e-9:
+                chk = self._check_jump(x, r, h, P, self._prm.delta, self._prm.jump_rule)
+                if chk.jump:
+                    h, n_jumps = -h, n_jumps + 1
+                    out = self._law(x, r, h, P).flat
+        except ValueError as exc:  # MRPQuadError: NaN/inf, non-unit quaternion, bad params
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s discarded: "
+                     f"{exc}", Fmi2Status.error)
+            return False
+        self._h, self._n_jumps = h, n_jumps
+        self._q_prev = np.array(x[6:10])
+        self._qr_prev = np.array(r[15:19])
+        self._write_outputs(out, h, n_jumps)
+        return True
+
+    def terminate(self):
+        self._mode = "terminated"
+
+    # ---- FMU state ---------------------------------------------------------------------
+    def _get_fmu_state(self):
+        return {
+            "val": list(self._val),
+            "mode": self._mode,
+            "h": self._h,
+            "n_jumps": self._n_jumps,
+            "q_prev": None if self._q_prev is None else self._q_prev.tolist(),
+            "qr_prev": None if self._qr_prev is None else self._qr_prev.tolist(),
+            "start_time": getattr(self, "_start_time", 0.0),
+        }
+
+    def _set_fmu_state(self, state):
+        np = self._np
+        self._val = list(state["val"])
+        self._mode = state["mode"]
+        self._h = int(state["h"])
+        self._n_jumps = int(state["n_jumps"])
+        self._q_prev = None if state["q_prev"] is None else np.array(state["q_prev"], float)
+        self._qr_prev = None if state["qr_prev"] is None else np.array(state["qr_prev"], float)
+        self._start_time = float(state["start_time"])
+        self._dirty = True
+        self._preview_stale = True
+        if self._mode == "step":
+            try:
+                self._refresh_params()
+            except ValueError:
+                pass  # restored invalid tunables: the next doStep discards with the message
