@@ -94,9 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     from mrpquad_fmu import add_fmu_parser
 
     from .analysis import add_linearize_parser
+    from .cosim import add_cosim_parser
 
     add_linearize_parser(sub)
     add_fmu_parser(sub)
+    add_cosim_parser(sub)
     return parser
 
 
