@@ -22,7 +22,28 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_python_examples_run():
-    blocks = re.findall(r"```python\n(.*?)```", README, flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", README, flags=re.DOTALL)
     assert blocks, "README has no python example"
     for code in blocks:
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "README.md", "exec"), {})  # noqa: S102 -- running the README is the test
+
+
+def test_readme_command_lines_parse():
+    """Every ``mrpquad ...`` line of the README's shell blocks is accepted by the CLI parser."""
+    import shlex
+
+    from mrpquad_ctrl.cli import build_parser
+
+    shell = "\n".join(re.findall(r"```bash\n(.*?)```", README, flags=re.DOTALL))
+    shell += "\n" + "\n".join(ln for ln in README.splitlines() if ln.startswith("    "))
+    lines = [ln.strip() for ln in shell.replace("\\\n", " ").splitlines()]
+    cmds = [ln for ln in lines if ln.startswith("mrpquad ")]
+    for ln in lines:  # the fresh-machine commands: ".venv/bin/mrpquad ..."
+        if "bin/mrpquad " in ln:
+            cmds.append(ln[ln.index("bin/mrpquad ") + len("bin/"):])
+    assert len(cmds) >= 4, cmds
+    parser = build_parser()
+    for cmd in cmds:
+        argv = shlex.split(cmd.split("#", 1)[0])[1:]
+        args = parser.parse_args(argv)  # SystemExit (a test error) if the README is stale
+        assert callable(args.func), cmd
