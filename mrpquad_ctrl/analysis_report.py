@@ -397,6 +397,8 @@ def write_figures(res: HoverAnalysis, out: Path, sweeps: dict | None = None) -> 
             ct.bode_plot(Lc, omega=om, label=labels[0], title=f"loop broken at {ch}")
             if Ld is not None:
                 ct.bode_plot(Ld, omega=omd, label=labels[1], title=f"loop broken at {ch}")
+            # python-control's title does not survive the second call: set it on the figure
+            fig.suptitle(f"Bode of L, loop broken at {ch} (others closed)")
             name = f"bode_{_fname(ch)}.png"
             fig.savefig(out / name, dpi=80)
             plt.close(fig)
