@@ -562,6 +562,6 @@ def test_master_logger_does_not_capture_other_fmus(fmus):
     master's closure with fmpy.logging.addLoggerProxy (one process-global target) made the
     other FMU's messages land in the master's log, then crash once that closure was freed."""
     out = subprocess.run([sys.executable, "-c", _LOG_ISOLATION_CHILD, str(fmus[1])],
-                         capture_output=True, text=True, timeout=120)
+                         check=False, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "STOLEN 0" in out.stdout, out.stdout
