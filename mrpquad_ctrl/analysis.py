@@ -58,7 +58,12 @@ channels are first split into their coupled groups, see :func:`multiloop_disk_ma
 Because it has no states, the sampled loop is the ZOH discretisation of the 12-state plant
 closed with the same gain ``K``; an optional one-sample computational delay adds ``z^-1`` on
 every plant input. Discrete margins use the same conventions (frequencies in rad/s, delay
-margin as a continuous delay in s, also given in samples).
+margin in s, also given in samples). The discrete delay margin is the phase-based one of
+``L(e^{jw dt}) e^{-jw tau}``: exact for whole-sample delays ``z^-k``; an extra *fractional*
+continuous delay in the sampled-data loop is not ``e^{-jw tau}`` on the discrete response (the
+ZOH output shifts within a sample), so its true margin differs slightly (at hover 0.7 %
+larger on tau[0], the reported value being the smaller). The phase crossover at the Nyquist
+frequency (``z = -1``, real ``L``) is part of the discrete gain margins.
 """
 
 from __future__ import annotations
@@ -770,7 +775,8 @@ def _omega_grid(dt: float | None, omega=None) -> np.ndarray:
         return np.asarray(omega, dtype=float)
     if dt is None:
         return DEFAULT_OMEGA
-    return np.logspace(-3, math.log10(0.999 * math.pi / dt), 1201)
+    # up to and including the Nyquist frequency (z = -1), where L is real
+    return np.append(np.logspace(-3, math.log10(0.999 * math.pi / dt), 1201), math.pi / dt)
 
 
 @dataclass(frozen=True)
@@ -958,9 +964,29 @@ _INTEGRATOR_OMEGA = 1e-6
 _INTEGRATOR_GAIN = 1e6
 
 
+def _nyquist_crossing(L: ct.StateSpace) -> float | None:
+    """Gain margin (ratio) of a discrete loop's phase crossover at the Nyquist frequency.
+
+    ``L(-1)`` is real; when it is negative the Nyquist curve ends on the negative real axis
+    at ``w = pi / dt`` and a gain of ``1 / |L(-1)|`` puts a closed-loop pole at ``z = -1``.
+    That crossing corresponds to ``w_w = inf`` in the w-plane, where ``ct.stability_margins``
+    does not look, so it is added here. ``|L(-1)|`` below ``1 / _INTEGRATOR_GAIN`` is a ZOH
+    sampling zero at ``z = -1`` (e.g. of a double integrator) up to round-off and is dropped.
+    """
+    v = complex(_freqresp_siso(L, np.array([math.pi / float(L.dt)]))[0])
+    if not (v.real < 0.0 and abs(v.imag) <= 1e-8 * abs(v)):
+        return None
+    gm = -1.0 / v.real
+    return gm if gm < _INTEGRATOR_GAIN else None
+
+
 def _crossings(L: ct.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           np.ndarray, np.ndarray]:
-    """Every crossing of ``ct.stability_margins(returnall=True)``; discrete via :func:`wplane`."""
+    """Every crossing of ``ct.stability_margins(returnall=True)``; discrete via :func:`wplane`.
+
+    For a discrete loop the phase crossover at the Nyquist frequency (``z = -1``, the
+    w-plane's ``w = inf``) is added (:func:`_nyquist_crossing`).
+    """
     discrete = L.isdtime(strict=True)
     Lc = wplane(L) if discrete else L
     with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
@@ -971,6 +997,10 @@ def _crossings(L: ct.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
                                  for a in (gm, pm, sm, wpc, wgc, wms))
     if discrete:
         wpc, wgc, wms = (unwarp(w, float(L.dt)) for w in (wpc, wgc, wms))
+        w_ny = math.pi / float(L.dt)
+        g_ny = _nyquist_crossing(L)
+        if g_ny is not None and not np.any(np.abs(wpc - w_ny) <= 1e-9 * w_ny):
+            gm, wpc = np.append(gm, g_ny), np.append(wpc, w_ny)
     return gm, pm, sm, wpc, wgc, wms
 
 
@@ -1209,6 +1239,12 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
     -------
     HoverAnalysis
     """
+    if sampled:  # fail before the (slow) trim and continuous analysis, not after them
+        if not (isinstance(dt, (int, float, np.integer, np.floating)) and math.isfinite(dt)
+                and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        if int(computation_delay) not in (0, 1):
+            raise ValueError(f"computation_delay must be 0/1 (bool), got {computation_delay!r}")
     cl = hover_closed_loop(position, yaw, climb_rate, params, plant)
     trim = trim_hover(cl)
     lin = linearize_closed_loop(cl, trim)

@@ -9,6 +9,7 @@ offset come from the paper's law (15)-(16).
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -108,6 +109,10 @@ def _numpy_crossings(L, wmin=1e-4, wmax=None, n=6000):
         if H.real[k] < 0 and abs(H[k]) < 1e6:
             wp = _bisect(lambda x: _fresp(L, x)[0].imag, w[k], w[k + 1])
             phases.append((wp, -20 * math.log10(abs(_fresp(L, wp)[0]))))
+    if L.dt:  # L(-1) is real: a phase crossover at the Nyquist frequency when negative
+        Hn = _fresp(L, math.pi / L.dt)[0]
+        if Hn.real < 0 and abs(Hn) > 1e-6:  # smaller: ZOH sampling zero at z = -1
+            phases.append((math.pi / L.dt, -20 * math.log10(abs(Hn))))
     return gains, phases
 
 
@@ -260,6 +265,35 @@ def test_multiloop_disk_margins(hover):
     assert alpha_sub <= 1.0 / max(rho) * (1 + 1e-6)
 
 
+def test_multiloop_grouping_at_yaw_and_climb():
+    """At yaw 0.7 rad and 0.5 m/s climb the inertial x/y output loops couple into one group.
+
+    Input loops stay decoupled (body-axis torques, yaw-rotation symmetry), and the split
+    multi-loop input margin equals slycot's mu bound on the unsplit 4 x 4 loop.
+    """
+    cl = an.hover_closed_loop((1.0, -2.0, 3.0), 0.7, 0.5)
+    model = an.loop_model(cl, an.trim_hover(cl))
+    Lout = an.output_loop_mimo(model)
+    comps = sorted(map(sorted, an.loop_components(Lout)))
+    assert comps == [[0, 1, 3, 4, 6, 7, 9, 10], [2, 5], [8, 11]]
+    # the x/y coupling is physical, not round-off: |L(p[0] <- p[1])| is O(1) relative
+    G = np.abs(an._freqresp_mimo(Lout, np.array([0.5])))[0]
+    assert G[0, 1] > 1e-2 * G.max() and G[1, 0] > 1e-2 * G.max()
+    Lin = an.input_loop_mimo(model)
+    assert len(an.loop_components(Lin)) == 4
+    w = an.DEFAULT_OMEGA
+    full = np.min(ct.disk_margins(Lin, w, skew=0.0, returnall=True)[0])
+    assert an.multiloop_disk_margin(Lin).alpha == pytest.approx(full, rel=1e-5)
+
+
+def test_bad_dt_rejected_before_the_analysis():
+    for dt in (-0.01, 0.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="dt must be finite and > 0"):
+            an.analyze_hover(POS, dt=dt)
+    with pytest.raises(ValueError, match="computation_delay"):
+        an.analyze_hover(POS, computation_delay=2)
+
+
 # ------------------------------------------------------------------------------------------
 # Margins against an independent frequency response
 # ------------------------------------------------------------------------------------------
@@ -337,6 +371,112 @@ def test_sampled_delay_margin_in_samples(hover, channel):
 
     assert stable(lo)
     assert not stable(hi)
+
+
+def _first_unstable_gain(L, k_end, n=400):
+    """Smallest gain factor between 1 and ``k_end`` that destabilises ``feedback(k L, 1)``.
+
+    Closed-loop eigenvalues of ``A - k B C`` (D = 0), scanned on a log grid and bisected;
+    None if the loop stays stable up to ``k_end``.
+    """
+    A, B, C = (np.asarray(M, float) for M in (L.A, L.B, L.C))
+    assert np.all(np.asarray(L.D) == 0)
+
+    def unstable(k):
+        lam = np.linalg.eigvals(A - k * B @ C)
+        return bool(np.any(np.abs(lam) >= 1.0)) if L.dt else bool(np.any(lam.real >= 0.0))
+
+    ks = np.geomspace(1.0, k_end, n)
+    assert not unstable(ks[0])
+    for a, b in itertools.pairwise(ks):
+        if unstable(b):
+            for _ in range(60):
+                m = math.sqrt(a * b)
+                a, b = (a, m) if unstable(m) else (m, b)
+            return math.sqrt(a * b)
+    return None
+
+
+@pytest.mark.parametrize("sampled", [False, True])
+def test_gain_margins_match_brute_force_gain_scaling(hover, sampled):
+    """gm_up/gm_down = the smallest gain increase/decrease that destabilises (eigenvalues).
+
+    Covers the discrete phase crossover at the Nyquist frequency (z = -1), which the w-plane
+    crossings alone miss (sampled T and tau loops: GM +27 / +14 dB, not inf). Tolerance
+    1e-6 dB; inf when the loop stays stable over a factor 1e4 (80 dB) either way.
+    """
+    model = hover.sampled.model if sampled else hover.model
+    margins = hover.sampled.margins if sampled else hover.margins
+    for ch in an.INPUT_CHANNELS + an.OUTPUT_CHANNELS:
+        f = an.input_loop if ch in an.INPUT_CHANNELS else an.output_loop
+        L = f(model, ch)
+        m = margins[ch]
+        up, down = _first_unstable_gain(L, 1e4), _first_unstable_gain(L, 1e-4)
+        if up is None:
+            assert m.gm_up_db > 80.0, ch
+        else:
+            assert m.gm_up_db == pytest.approx(20 * math.log10(up), abs=1e-6), ch
+        if down is None:
+            assert m.gm_down_db < -80.0, ch
+        else:
+            assert m.gm_down_db == pytest.approx(20 * math.log10(down), abs=1e-6), ch
+    if sampled:  # the Nyquist crossing is what limits the torque loops at 100 Hz
+        m = margins["tau[0]"]
+        assert m.phase_crossovers[-1]["omega"] == pytest.approx(math.pi / 0.01, rel=1e-12)
+        assert math.isfinite(margins["T"].gm_up_db)
+
+
+def _sampled_input_delay_rho(model, i, tau, dt=0.01):
+    """Spectral radius of the sampled-data loop with an extra continuous delay ``tau`` on
+    plant input ``i`` (after the ZOH): ``tau = d dt + e`` splits each sample's input into
+    ``u[k-d-1]`` on ``[0, e)`` and ``u[k-d]`` on ``[e, dt)`` (matrix exponentials)."""
+    A, B, C, K = model.A, model.B, model.C, model.K
+    n = A.shape[0]
+
+    def phi_gamma(t, b):
+        M = np.zeros((n + b.shape[1],) * 2)
+        M[:n, :n], M[:n, n:] = A, b
+        E = scipy.linalg.expm(M * t)
+        return E[:n, :n], E[:n, n:]
+
+    d = math.floor(tau / dt + 1e-12)
+    e = tau - d * dt
+    others = [k for k in range(B.shape[1]) if k != i]
+    Phi, G = phi_gamma(dt, B)
+    P1, G0 = phi_gamma(dt - e, B[:, [i]])
+    G1 = P1 @ phi_gamma(e, B[:, [i]])[1]
+    Kx = K @ C
+    N = n + d + 1  # registers u_i[k-1] ... u_i[k-d-1]
+    Acl = np.zeros((N, N))
+    Acl[:n, :n] = Phi + G[:, others] @ Kx[others]
+    if d == 0:
+        Acl[:n, :n] += G0 @ Kx[[i]]
+    else:
+        Acl[:n, n + d - 1] += G0[:, 0]
+    Acl[:n, n + d] += G1[:, 0]
+    Acl[n, :n] = Kx[i]
+    for r in range(1, d + 1):
+        Acl[n + r, n + r - 1] = 1.0
+    return float(np.max(np.abs(np.linalg.eigvals(Acl))))
+
+
+@pytest.mark.parametrize("channel", ["T", "tau[0]", "tau[2]"])
+def test_sampled_delay_margin_vs_fractional_delay_brute_force(hover, channel):
+    """The discrete DM (s) vs the exact sampled-data loop with a continuous input delay.
+
+    Phase-based DM is exact for whole samples only; with a fractional delay inside the ZOH
+    interval the exact destabilising delay is found by bisection on the spectral radius.
+    Measured at hover: T 0.03 %, tau[0] 0.7 %, tau[2] 0.4 % apart; tolerance 1.5 %.
+    """
+    i = an.INPUT_CHANNELS.index(channel)
+    dm = hover.sampled.margins[channel].delay_margin_s
+    lo, hi = 0.9 * dm, 1.1 * dm
+    assert _sampled_input_delay_rho(hover.model, i, lo) < 1.0
+    assert _sampled_input_delay_rho(hover.model, i, hi) > 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _sampled_input_delay_rho(hover.model, i, mid) < 1.0 else (lo, mid)
+    assert dm == pytest.approx(lo, rel=0.015)
 
 
 def test_sampling_costs_phase_like_half_a_sample(hover):
