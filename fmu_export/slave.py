@@ -75,11 +75,17 @@ Errors
 ------
 A NaN / inf input, a non-unit quaternion or a singular evaluation makes doStep return
 ``fmi2Discard`` with an error message in the log; outputs and memory keep their last values
-and the instance stays usable. Invalid parameters (e.g. ``k_v = 5``) fail
-``fmi2ExitInitializationMode`` with a message naming the parameter; pythonfmu 0.7.0 reports
-every Python exception as ``fmi2Fatal`` (it has no path to ``fmi2Error``); a later doStep of
-that instance is discarded with the same message, and terminate / free stay safe. An invalid
-tunable change during the run makes the next doStep return ``fmi2Discard`` with the message.
+and the instance stays usable. Invalid parameters (e.g. ``k_v = 5``, a NaN gain, ``J`` not
+positive definite, or a code out of range such as ``jump_rule = 7`` / ``reference = 9``) are
+accepted by the setters and fail ``fmi2ExitInitializationMode`` with a message naming the
+parameter; pythonfmu 0.7.0 reports every Python exception as ``fmi2Fatal`` (it has no path to
+``fmi2Error``); a later doStep of that instance is discarded with the same message, and
+terminate / free stay safe. An invalid tunable change during the run (including a code out
+of range) makes the next doStep return ``fmi2Discard`` with the message. Calls the FMU must
+refuse outright (an unknown value reference, a wrong type, setting an output or a fixed
+parameter after initialization) fail with ``fmi2Fatal`` and a logged message naming the
+reference / variable; every exception raised into pythonfmu is compensated for its
+reference-count bug (``_pin_before_raise``), so the host survives them.
 
 Process exit
 ------------
@@ -90,6 +96,7 @@ every second Python process that used the FMU *after* its work is done; the slav
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import hashlib
 import importlib.util
@@ -575,7 +582,30 @@ class MRPQuadController(Fmi2Slave):
         """
         self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
         self._pin_before_raise()
-        return exc_type(msg)
+        exc = exc_type(msg)
+        exc._mrpquad_pinned = True
+        return exc
+
+    def _escaping(self, exc: Exception, call: str, vrs=()) -> None:
+        """Log and pin an exception about to propagate into pythonfmu from ``call``.
+
+        Every exception that reaches the binary must be pinned exactly once
+        (:meth:`_pin_before_raise`), or the instance is freed under the host's feet (an
+        out-of-range value reference raised a bare ``IndexError`` here and crashed the host
+        later). Exceptions from :meth:`_fail` are already logged and pinned.
+        """
+        if getattr(exc, "_mrpquad_pinned", False):
+            return
+        bad = [vr for vr in vrs if not 0 <= vr < len(VARIABLES)]
+        if bad:
+            msg = (f"{call}: value reference(s) {bad} do not exist (this FMU has 0 .. "
+                   f"{len(VARIABLES) - 1})")
+        else:
+            msg = f"{call} failed: {type(exc).__name__}: {exc}"
+        self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
+        self._pin_before_raise()
+        with contextlib.suppress(AttributeError):
+            exc._mrpquad_pinned = True
 
     # ---- value access ------------------------------------------------------------------
 
@@ -588,14 +618,9 @@ class MRPQuadController(Fmi2Slave):
         if perm == 2 and self._mode not in ("instantiated", "init"):
             raise self._fail(ValueError, f"fixed parameter {var.name!r} can only be set before "
                                          f"fmi2ExitInitializationMode")
-        if var.type == "Real":
-            value = float(value)
-        else:
-            value = int(value)
-            if var.codes and not 1 <= value <= len(CODES[var.codes]):
-                items = ", ".join(f"{k + 1} {i}" for k, (i, _) in enumerate(CODES[var.codes]))
-                raise self._fail(ValueError, f"{var.name} must be one of {items}; got {value}")
-        self._val[vr] = value
+        # values are validated with the other parameters (fmi2ExitInitializationMode, or the
+        # next doStep for a tunable), so a coded Integer out of range behaves like k_v = 5
+        self._val[vr] = float(value) if var.type == "Real" else int(value)
         if perm:
             self._dirty = True
         self._preview_stale = True
@@ -605,45 +630,72 @@ class MRPQuadController(Fmi2Slave):
 
     def set_real(self, vrs, values):
         val = self._val
-        for vr, value in zip(vrs, values):
-            if _PERM[vr] == 0 and _IS_REAL[vr]:
-                val[vr] = value
-            elif _IS_REAL[vr]:
-                self._set_checked(vr, value)
-            else:
-                raise self._not_type(vr, "Real")
-        self._preview_stale = True
+        try:
+            for vr, value in zip(vrs, values):
+                if _PERM[vr] == 0 and _IS_REAL[vr]:
+                    val[vr] = value
+                elif _IS_REAL[vr]:
+                    self._set_checked(vr, value)
+                else:
+                    raise self._not_type(vr, "Real")
+        except Exception as exc:
+            self._escaping(exc, "fmi2SetReal", vrs)
+            raise
+        finally:
+            self._preview_stale = True
 
     def set_integer(self, vrs, values):
-        for vr, value in zip(vrs, values):
-            if not _IS_INT[vr]:
-                raise self._not_type(vr, "Integer")
-            self._set_checked(vr, value)
+        try:
+            for vr, value in zip(vrs, values):
+                if not _IS_INT[vr]:
+                    raise self._not_type(vr, "Integer")
+                self._set_checked(vr, value)
+        except Exception as exc:
+            self._escaping(exc, "fmi2SetInteger", vrs)
+            raise
 
     def _maybe_preview(self) -> None:
         if self._mode == "init" and self._preview_stale:
             self._preview()
 
     def get_real(self, vrs):
-        self._maybe_preview()
-        val = self._val
-        out = []
-        for vr in vrs:
-            if not _IS_REAL[vr]:
-                raise self._not_type(vr, "Real")
-            out.append(val[vr])
+        try:
+            self._maybe_preview()
+            val = self._val
+            out = []
+            for vr in vrs:
+                if not _IS_REAL[vr]:
+                    raise self._not_type(vr, "Real")
+                out.append(val[vr])
+        except Exception as exc:
+            self._escaping(exc, "fmi2GetReal", vrs)
+            raise
         return out
 
     def get_integer(self, vrs):
-        self._maybe_preview()
-        out = []
-        for vr in vrs:
-            if not _IS_INT[vr]:
-                raise self._not_type(vr, "Integer")
-            out.append(self._val[vr])
+        try:
+            self._maybe_preview()
+            out = []
+            for vr in vrs:
+                if not _IS_INT[vr]:
+                    raise self._not_type(vr, "Integer")
+                out.append(self._val[vr])
+        except Exception as exc:
+            self._escaping(exc, "fmi2GetInteger", vrs)
+            raise
         return out
 
     # ---- parameters --------------------------------------------------------------------
+    def _code(self, name: str) -> int:
+        """The value of the coded Integer parameter ``name`` (raises ValueError if out of
+        its range 1 .. len(codes))."""
+        value = self._val[VR[name]]
+        table = CODES[VARIABLES[VR[name]].codes]
+        if not 1 <= value <= len(table):
+            items = ", ".join(f"{k + 1} {item}" for k, (item, _) in enumerate(table))
+            raise ValueError(f"{name} must be one of {items}; got {value}")
+        return value
+
     def _build_params(self):
         """Validated ControllerParams from the parameter values (raises ParameterError)."""
         val = self._val
@@ -651,8 +703,8 @@ class MRPQuadController(Fmi2Slave):
         J = [[Jxx, Jxy, Jxz], [Jxy, Jyy, Jyz], [Jxz, Jyz, Jzz]]
         return self._Params(
             **{n: val[VR[n]] for n in _GAINS}, m=val[VR["m"]], J=J, g=val[VR["g"]],
-            yaw_rate=self._yaw_modes[val[VR["yaw_rate"]] - 1],
-            jump_rule=self._jump_rules[val[VR["jump_rule"]] - 1])
+            yaw_rate=self._yaw_modes[self._code("yaw_rate") - 1],
+            jump_rule=self._jump_rules[self._code("jump_rule") - 1])
 
     def _refresh_params(self) -> None:
         """Validate changed parameters and rebuild the parameter vector and the internal
@@ -669,7 +721,7 @@ class MRPQuadController(Fmi2Slave):
 
     def _build_trajectory(self, prm):
         """The internal reference selected by ``reference`` (None: external inputs)."""
-        ref = CODES["Reference"][self._val[VR["reference"]] - 1][0]
+        ref = CODES["Reference"][self._code("reference") - 1][0]
         paper_cls, hover_cls = self._traj_classes
         if ref == "paper":
             return paper_cls(M_p=prm.M_p, M_v=prm.M_v, g=prm.g)
@@ -696,6 +748,10 @@ class MRPQuadController(Fmi2Slave):
             self._mode = "not initialized (invalid parameters)"
             self.log(f"{self.instance_name}: invalid parameters: {exc}", Fmi2Status.error)
             self._pin_before_raise()
+            raise
+        except Exception as exc:
+            self._mode = "not initialized (initialization failed)"
+            self._escaping(exc, "fmi2ExitInitializationMode")
             raise
         for note in self._notes:
             self.log(note, Fmi2Status.ok)
@@ -811,6 +867,13 @@ class MRPQuadController(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state):
+        try:
+            self._restore(state)
+        except Exception as exc:
+            self._escaping(exc, "fmi2SetFMUstate")
+            raise
+
+    def _restore(self, state) -> None:
         np = self._np
         self._val = list(state["val"])
         self._mode = state["mode"]

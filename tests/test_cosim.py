@@ -525,11 +525,11 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from mrpquad_ctrl.cosim import _Slave
 
-plant = sys.argv[1]
+plant, unzipdir = sys.argv[1], sys.argv[2]
 log = []
 s = _Slave(plant, "cosim_plant", log)      # the master's per-instance logger
 md = read_model_description(plant)
-d = extract(plant)
+d = extract(plant, unzipdir)               # the test's tmp_path (a bare extract() leaks)
 other = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName="other_plant")
 other.instantiate()                        # fmpy's default callbacks
@@ -556,12 +556,13 @@ print("STOLEN", len(stolen))
 """
 
 
-def test_master_logger_does_not_capture_other_fmus(fmus):
+def test_master_logger_does_not_capture_other_fmus(fmus, tmp_path):
     """The master's logger stays per instance: another fmpy FMU in the process keeps its own
     (fmpy's) logger while a master instance is alive and after it is freed. Registering the
     master's closure with fmpy.logging.addLoggerProxy (one process-global target) made the
     other FMU's messages land in the master's log, then crash once that closure was freed."""
-    out = subprocess.run([sys.executable, "-c", _LOG_ISOLATION_CHILD, str(fmus[1])],
+    out = subprocess.run([sys.executable, "-c", _LOG_ISOLATION_CHILD, str(fmus[1]),
+                          str(tmp_path / "x")],
                          check=False, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "STOLEN 0" in out.stdout, out.stdout

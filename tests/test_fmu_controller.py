@@ -573,10 +573,10 @@ _FRESH = textwrap.dedent(r"""
     from fmpy import extract, read_model_description, simulate_fmu
     from fmpy.fmi2 import FMU2Slave
 
-    fmu, x = sys.argv[1], json.loads(sys.argv[2])
+    fmu, x, unzipdir = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
     md = read_model_description(fmu, validate=True)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipdir = extract(fmu)
+    extract(fmu, unzipdir)  # into the test's tmp_path (a bare extract() leaks a temp folder)
     f = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="fresh")
     f.instantiate()
@@ -605,12 +605,13 @@ _FRESH = textwrap.dedent(r"""
 """)
 
 
-def test_packaged_fmu_in_fresh_process(fmu_path):
+def test_packaged_fmu_in_fresh_process(fmu_path, tmp_path):
     """The FMU used by a fresh interpreter: numbers equal the law here, python-control and
     matplotlib are never imported, the slave code comes from the FMU's resources."""
     rng = np.random.default_rng(8)
     x = random_state(rng)
-    res = subprocess.run([sys.executable, "-c", _FRESH, str(fmu_path), json.dumps(x.tolist())],
+    res = subprocess.run([sys.executable, "-c", _FRESH, str(fmu_path), json.dumps(x.tolist()),
+                          str(tmp_path / "x")],
                          capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout.strip().splitlines()[-1])
@@ -696,6 +697,46 @@ _ERRORS = textwrap.dedent(r"""
         out["init_" + key + "_step"] = status(f.doStep, 0.0, 0.01)
         out["init_" + key + "_terminate"] = [status(f.terminate), status(f.terminate)]
         f.freeInstance()
+    # more invalid values: accepted by the setters, refused at exitInitializationMode
+    kind = {v.name: v.type for v in md.modelVariables}
+    for key, pname, value in (("k_p_nan", "k_p", float("nan")), ("J_not_pd", "Jxy", 0.01),
+                              ("jump_rule", "jump_rule", 7), ("reference", "reference", 9)):
+        f = new("bad2_" + key)
+        f.enterInitializationMode()
+        n = len(log)
+        setter = f.setInteger if kind[pname] == "Integer" else f.setReal
+        st_set = status(setter, [vr[pname]], [value])
+        st = status(f.exitInitializationMode)
+        out["init2_" + key] = [st_set, st, errors_since(n), status(f.doStep, 0.0, 0.01),
+                               status(f.terminate)]
+        f.freeInstance()
+    # a tunable code out of range during the run: the next doStep is discarded, then recovers
+    f = new("bad_tunable_code")
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    ok0 = status(f.doStep, 0.0, 0.01)
+    n = len(log)
+    st_set = status(f.setInteger, [vr["yaw_rate"]], [0])
+    st_step = status(f.doStep, 0.01, 0.01)
+    errs = errors_since(n)
+    f.setInteger([vr["yaw_rate"]], [1])
+    out["tunable_code"] = [ok0, st_set, st_step, errs, status(f.doStep, 0.02, 0.01)]
+    f.terminate()
+    f.freeInstance()
+    # unknown value references (a host using another FMU's model description): refused with
+    # a message; the instance and the host survive (twice: the second instance crashed once)
+    for i in range(2):
+        f = new(f"bad_vr{i}")
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        n = len(log)
+        sts = [status(f.setReal, [999], [1.0]), status(f.getReal, [vr["T"], 999]),
+               status(f.setInteger, [999], [1]), status(f.getInteger, [10**6])]
+        out[f"bad_vr{i}"] = [sts, errors_since(n), status(f.doStep, 0.0, 0.01),
+                             status(f.terminate)]
+        f.freeInstance()
+    import gc
+    gc.collect()
     for key, fn in (("fixed_after_init", lambda f: f.setInteger([vr["reference"]], [2])),
                     ("set_output", lambda f: f.setReal([vr["T"]], [1.0]))):
         f = new(key)
@@ -732,6 +773,23 @@ def test_error_paths_in_subprocess(unzipdir):
                        ("set_output", "'T' (causality output) cannot be set")):
         st, errors, _ = out[key]
         assert st >= 3 and any(words in e for e in errors), (key, out[key])
+    refused = {"k_p_nan": "k_p must", "J_not_pd": "J must be positive definite",
+               "jump_rule": "jump_rule must be one of 1 paper, 2 v2_decrease; got 7",
+               "reference": "reference must be one of 1 external, 2 paper, 3 hover; got 9"}
+    for key, words in refused.items():
+        st_set, st, errors, st_step, st_term = out["init2_" + key]
+        assert st_set == 0, key  # validated with the other parameters, like k_v = 5
+        assert st >= 3 and any(words in e for e in errors), (key, errors)
+        assert st_step != 0 and st_term == 0, key
+    ok0, st_set, st_step, errors, after = out["tunable_code"]
+    assert (ok0, st_set, st_step, after) == (0, 0, 2, 0), out["tunable_code"]
+    assert any("yaw_rate must be one of 1 exact, 2 paper; got 0" in e for e in errors), errors
+    for i in range(2):
+        sts, errors, st_step, st_term = out[f"bad_vr{i}"]
+        assert all(st >= 3 for st in sts), sts
+        assert sum("value reference(s) [999] do not exist" in e for e in errors) == 3, errors
+        assert any("value reference(s) [1000000] do not exist" in e for e in errors), errors
+        assert st_step == 0 and st_term == 0  # the instance was not freed under the host
 
 
 # ------------------------------------------------------------------------------------------
