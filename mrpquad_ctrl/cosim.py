@@ -83,6 +83,9 @@ __all__ = [
     "write_cosim_outputs",
 ]
 
+#: Largest number of communication steps of one run (1e7: 100 000 s at 0.01 s, ~2 GB of log).
+MAX_STEPS = 10_000_000
+
 #: Exchange orders of :func:`cosimulate`.
 COSIM_ORDERS = ("gauss-seidel", "jacobi")
 
@@ -376,6 +379,9 @@ def _steps(t_final: float, dt: float) -> int:
     n = round(t_final / dt)
     if n < 1:
         raise ValueError(f"t_final ({t_final:g} s) must be at least one step dt ({dt:g} s)")
+    if n > MAX_STEPS:
+        raise ValueError(f"t_final / dt = {n:.3g} communication steps exceeds {MAX_STEPS:.0e} "
+                         f"(the log is preallocated: about 200 bytes per step)")
     return n
 
 

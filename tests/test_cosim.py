@@ -419,7 +419,7 @@ def not_fmus(tmp_path):
 @pytest.mark.parametrize("case", ["missing", "text", "zip_without_md", "dt0", "dt_neg",
                                   "dt_nan", "t_final0", "dt_gt_horizon", "substeps0",
                                   "unknown_scenario", "libcosim_external",
-                                  "libcosim_figure8"])
+                                  "libcosim_figure8", "dt_tiny"])
 def test_cli_bad_input_exits_2(case, fmus, not_fmus, tmp_path, capsys):
     c, p = str(fmus[0]), str(fmus[1])
     args = {
@@ -432,6 +432,7 @@ def test_cli_bad_input_exits_2(case, fmus, not_fmus, tmp_path, capsys):
         "t_final0": ["--controller", c, "--plant", p, "--t-final", "0"],
         "dt_gt_horizon": ["--controller", c, "--plant", p, "--t-final", "0.1", "--dt", "1"],
         "substeps0": ["--controller", c, "--plant", p, "--substeps", "0"],
+        "dt_tiny": ["--controller", c, "--plant", p, "--dt", "1e-9"],  # 6e10 steps: refused
         "unknown_scenario": ["--controller", c, "--plant", p, "--scenario", "loop"],
         "libcosim_external": ["--controller", c, "--plant", p, "--host", "libcosim",
                               "--reference", "external"],
