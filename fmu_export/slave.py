@@ -803,6 +803,11 @@ class MRPQuadController(Fmi2Slave):
                      f"instance is {self._mode} (fmi2ExitInitializationMode must succeed "
                      f"first)", Fmi2Status.error)
             return False
+        if not (math.isfinite(step_size) and step_size > 0.0 and math.isfinite(current_time)):
+            self.log(f"{self.instance_name}: doStep discarded: communication step size must be "
+                     f"a finite number > 0 at a finite time, got t = {current_time!r}, "
+                     f"h = {step_size!r}", Fmi2Status.error)
+            return False
         try:
             return self._step(current_time)
         except Exception as exc:

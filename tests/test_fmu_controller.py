@@ -683,6 +683,9 @@ _ERRORS = textwrap.dedent(r"""
         kept = f.getReal([vr["T"], vr["tau[1]"]]) == good
         f.setReal([vr[name]], [1.0 if name == "q[1]" else 0.0])
         out[key] = [st, errors_since(n), kept, status(f.doStep, 0.02, 0.01)]
+    for key, h in (("h_zero", 0.0), ("h_neg", -0.01), ("h_nan", float("nan"))):
+        n = len(log)
+        out[key] = [status(f.doStep, 0.03, h), errors_since(n), status(f.doStep, 0.03, 0.01)]
     out["terminate1"] = status(f.terminate)
     out["terminate2"] = status(f.terminate)
     f.freeInstance()
@@ -763,6 +766,10 @@ def test_error_paths_in_subprocess(unzipdir):
         assert any(words in e for e in errors), (key, errors)
         assert kept, key  # outputs keep their last values
         assert after == 0, key  # the instance stays usable
+    for key in ("h_zero", "h_neg", "h_nan"):  # FMI 2.0: communicationStepSize > 0
+        st, errors, after = out[key]
+        assert st in (2, 3) and after == 0, (key, out[key])
+        assert any("step size must be a finite number > 0" in e for e in errors), (key, errors)
     assert out["terminate1"] == 0  # the second terminate (and free) only must not crash
     for key, name in (("k_v", "k_v"), ("m", "m"), ("J", "J")):
         st, errors = out["init_" + key]
