@@ -581,6 +581,13 @@ def _ok(status: int, slave: _Slave) -> None:
         raise _StepFailed(slave, status)
 
 
+def _raw_calls(plant, ctrl):
+    """Components and raw ctypes FMI functions used by the stepping loops (no fmpy wrapper)."""
+    pf, cf = plant.fn, ctrl.fn
+    return (plant.c, ctrl.c, pf["fmi2GetReal"], pf["fmi2SetReal"], pf["fmi2DoStep"],
+            cf["fmi2GetReal"], cf["fmi2GetInteger"], cf["fmi2SetReal"], cf["fmi2DoStep"])
+
+
 def _loop_gauss_seidel(plant, ctrl, n, dt, external, vrs, bufs):
     """Steps 1-6 of the module docs for k = 0 .. n (the plant is not stepped at k = n).
 
@@ -589,10 +596,7 @@ def _loop_gauss_seidel(plant, ctrl, n, dt, external, vrs, bufs):
     """
     x_vr, cx_vr, cr_vr, cu_vr, ci_vr, pu_vr = vrs
     bx, bu, bi, br, ba = bufs
-    pf, cf, pc, cc = plant.fn, ctrl.fn, plant.c, ctrl.c
-    p_get, p_set, p_step = pf["fmi2GetReal"], pf["fmi2SetReal"], pf["fmi2DoStep"]
-    c_get, c_geti = cf["fmi2GetReal"], cf["fmi2GetInteger"]
-    c_set, c_step = cf["fmi2SetReal"], cf["fmi2DoStep"]
+    pc, cc, p_get, p_set, p_step, c_get, c_geti, c_set, c_step = _raw_calls(plant, ctrl)
     nx, nr, nu = N_STATE, N_REF, 7
     W = _FMI_WARNING
     for k in range(n + 1):
@@ -625,10 +629,7 @@ def _loop_jacobi(plant, ctrl, n, dt, external, vrs, bufs):
     outputs are exchanged (module docs). Returns (complete rows, _StepFailed or None)."""
     x_vr, cx_vr, cr_vr, cu_vr, ci_vr, pu_vr = vrs
     bx, bu, bi, br, ba = bufs
-    pf, cf, pc, cc = plant.fn, ctrl.fn, plant.c, ctrl.c
-    p_get, p_set, p_step = pf["fmi2GetReal"], pf["fmi2SetReal"], pf["fmi2DoStep"]
-    c_get, c_geti = cf["fmi2GetReal"], cf["fmi2GetInteger"]
-    c_set, c_step = cf["fmi2SetReal"], cf["fmi2DoStep"]
+    pc, cc, p_get, p_set, p_step, c_get, c_geti, c_set, c_step = _raw_calls(plant, ctrl)
     nx, nr, nu = N_STATE, N_REF, 7
     W = _FMI_WARNING
     # row 0: x_0 and the initial command were exchanged in initialization mode (bx[0], ba[0])
