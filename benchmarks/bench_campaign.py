@@ -9,9 +9,11 @@ Run: ``python benchmarks/bench_campaign.py [--runs 1000] [--t-final 30] [--subse
    excluded; printed separately). The maximum deviation batch vs one-run on the subset is
    printed (the batch is the same computation: 0 expected, <= 1e-9 required by the tests).
 2. The continuous paper run (60 s, DOP853 rtol 1e-9, atol 1e-10): ``simulate_hybrid`` with
-   the compiled right-hand side vs ``control.input_output_response`` on the same ``cl.sys``
-   (MRP set fixed to the shortest one at x0, same solver and tolerances), and vs
-   ``simulate_hybrid(fast=False)``.
+   its compiled flow (``mrpquad_ctrl.flow``: integrator, law, plant and reference compiled
+   together) vs ``control.input_output_response`` on the same ``cl.sys`` (MRP set fixed to
+   the shortest one at x0, same solver and tolerances), vs ``simulate_hybrid(fast=False)``
+   (solve_ivp on python-control's dynamics) and vs ``solve_ivp`` on the compiled right-hand
+   side alone (the previous fast path).
 
 Not a test: nothing is asserted; targets are printed with "met" / "MISSED".
 """
@@ -25,13 +27,19 @@ import time
 import control as ct
 import numba
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from mrpquad_ctrl.campaigns.batch import simulate_batch
 from mrpquad_ctrl.campaigns.library import draw_initial_states, load_scenario
 from mrpquad_ctrl.hybrid import shortest_set
 from mrpquad_ctrl.iosys import closed_loop_iosys
 from mrpquad_ctrl.scenarios import get_scenario
-from mrpquad_ctrl.simulate import simulate_hybrid, simulate_sampled
+from mrpquad_ctrl.simulate import (
+    _compiled_plant,
+    _fast_dynamics,
+    simulate_hybrid,
+    simulate_sampled,
+)
 
 TARGET_BATCH_S = 5.0
 TARGET_CONT_RATIO = 10.0
@@ -80,19 +88,28 @@ def bench_continuous(t_final: float) -> None:
     x0 = np.asarray(sc.x0)
     h = shortest_set(x0, sc.trajectory.sample(0.0), sc.params.as_array())
     T = np.arange(0.0, t_final + 0.005, 0.01)
-    simulate_hybrid(cl, x0, 0.05)  # compile
-    t_fast, res_f = _timed(lambda: simulate_hybrid(cl, x0, t_final, **SOLVER))
+    t_comp = time.perf_counter()
+    simulate_hybrid(cl, x0, 0.05)  # compile (or load the compiled kernels from the cache)
+    t_comp = time.perf_counter() - t_comp
+    runs = [_timed(lambda: simulate_hybrid(cl, x0, t_final, **SOLVER)) for _ in range(3)]
+    t_fast, res_f = min(runs, key=lambda r: r[0])
+    dynamics, _ = _fast_dynamics(cl, _compiled_plant(cl), cl.params.delta, "paper")
+    t_rhs = min(_timed(lambda: solve_ivp(lambda t, x: dynamics(t, x, h), (0.0, t_final), x0,
+                                         t_eval=T[1:], **SOLVER))[0] for _ in range(2))
     t_slow, res_s = _timed(lambda: simulate_hybrid(cl, x0, t_final, fast=False, **SOLVER))
     t_ct, resp = _timed(lambda: ct.input_output_response(
         cl.sys, T=T, U=0, X0=x0, params={"mrp_set": h}, solve_ivp_kwargs=SOLVER))
     n = min(res_f.t.size, res_s.t.size)
+    ratio = t_ct / t_fast
     print(f"continuous paper run, {t_final:g} s, DOP853 rtol 1e-9 ({len(res_f.jumps)} jumps)")
-    print(f"  ct.input_output_response      {t_ct:8.2f} s")
-    print(f"  simulate_hybrid(fast=False)   {t_slow:8.2f} s")
-    print(f"  simulate_hybrid (compiled)    {t_fast:8.2f} s  ({t_ct / t_fast:.1f}x vs "
-          f"input_output_response, target >= {TARGET_CONT_RATIO:g}x: "
-          f"{'met' if t_ct / t_fast >= TARGET_CONT_RATIO else 'MISSED'}; "
-          f"{t_slow / t_fast:.1f}x vs fast=False)")
+    print(f"  ct.input_output_response      {t_ct:8.3f} s")
+    print(f"  simulate_hybrid(fast=False)   {t_slow:8.3f} s  (solve_ivp on cl.sys.dynamics)")
+    print(f"  solve_ivp + compiled rhs      {t_rhs:8.3f} s  (best of 2; no event function)")
+    print(f"  simulate_hybrid (compiled)    {t_fast:8.3f} s  (best of 3; {res_f.solver}; "
+          f"first call {t_comp:.2f} s)")
+    print(f"  ratio vs input_output_response {ratio:7.1f} x  (target >= {TARGET_CONT_RATIO:g}x: "
+          f"{'met' if ratio >= TARGET_CONT_RATIO else 'MISSED'}); {t_slow / t_fast:.1f}x vs "
+          f"fast=False, {t_rhs / t_fast:.1f}x vs solve_ivp + compiled rhs")
     print(f"  max |x_fast - x_slow|: {np.max(np.abs(res_f.x[:n] - res_s.x[:n])):.3g}; "
           f"vs input_output_response (no jumps there): "
           f"{np.max(np.abs(res_f.x[:T.size, :3] - resp.states.T[:res_f.t.size, :3])):.3g} m")

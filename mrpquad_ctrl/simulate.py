@@ -16,16 +16,17 @@ plant, controller and reference -- and own the hybrid memory (the controller's `
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from scipy.integrate import solve_ivp
 
-from mrpquad_models.quadrotor import _output_kernel, _rhs_into
+from mrpquad_models.quadrotor import _output_kernel
 
 from .errors import ParameterError, StateError
+from .flow import closed_loop_model, closed_loop_rhs, flow_arc, plant_outputs
 from .hybrid import (
     HybridController,
     check_jump,
@@ -34,8 +35,9 @@ from .hybrid import (
     shortest_set,
 )
 from .iosys import ClosedLoop
-from .law import LAW_SLICE, N_LAW_OUT, control_law_batch, control_law_fast, law_kernel
+from .law import LAW_SLICE, N_LAW_OUT, control_law_batch, control_law_fast
 from .params import JUMP_RULES
+from .reference_tape import record_tape
 from .signals import INPUT_NAMES, N_STATE, STATE_SLICE
 
 _Q = STATE_SLICE["q"]
@@ -89,6 +91,9 @@ class SimResult:
         Sample period (sampled) or None.
     message : str
         Why the run ended early ("" for ``"t_final"``), with the time.
+    solver : str
+        How a continuous run integrated its flows (``SOLVER_COMPILED``,
+        ``SOLVER_SCIPY_FAST`` or ``SOLVER_SCIPY`` of this module); "" for sampled runs.
     """
 
     kind: str
@@ -102,6 +107,7 @@ class SimResult:
     termination: str = "t_final"
     dt: float | None = None
     message: str = ""
+    solver: str = ""
 
     @property
     def completed(self) -> bool:
@@ -240,7 +246,10 @@ def _measure(cl: ClosedLoop, t: float, x: np.ndarray) -> np.ndarray:
 
 
 def _diagnostics(cl: ClosedLoop, t, x, h):
-    Y = np.array([_measure(cl, ti, xi) for ti, xi in zip(t, x)])
+    if _compiled_plant(cl) is not None and len(t):
+        Y = plant_outputs(np.ascontiguousarray(x, dtype=float))  # the plant's output kernel
+    else:
+        Y = np.array([_measure(cl, ti, xi) for ti, xi in zip(t, x)])
     R = cl.trajectory.sample_many(np.asarray(t))
     return R, control_law_batch(Y, R, np.asarray(h, dtype=float), cl.params)
 
@@ -256,24 +265,6 @@ def _jump_event(cl, t, x, h, j, rule, located=False) -> tuple[bool, JumpEvent | 
     return True, JumpEvent(t=t, j=j + 1, h_before=h, h_after=-h, theta_norm=chk.theta_norm,
                            V2_before=chk.V2_before, V2_after=chk.V2_after,
                            V2_mrp_before=chk.V2_mrp_before, V2_mrp_after=chk.V2_mrp_after)
-
-
-@njit(cache=True, error_model="numpy")
-def _closed_loop_rhs(x, r, h, P, m, J, J_inv, g, k_norm, law_out, dx):
-    """Compiled right-hand side of the closed loop with the rigid-body plant: the plant
-    output (``q`` normalised, the plant's own output kernel), :func:`law_kernel` in set ``h``,
-    the plant's ``_rhs_into`` with ``T, tau`` -- the operations of
-    ``ClosedLoop.sys.dynamics``. Returns False if the state or the law's output is not
-    finite."""
-    for v in x:
-        if not np.isfinite(v):
-            return False
-    law_kernel(_output_kernel(x), r, h, P, law_out)
-    for v in law_out:
-        if not np.isfinite(v):
-            return False
-    _rhs_into(x, law_out[0], law_out[1], law_out[2], law_out[3], m, J, J_inv, g, k_norm, dx)
-    return True
 
 
 def _compiled_plant(cl: ClosedLoop):
@@ -302,7 +293,7 @@ def _fast_dynamics(cl: ClosedLoop, pp, delta: float, rule: str):
         xa = np.ascontiguousarray(x, dtype=float)
         dx = np.empty(N_STATE)
         r = sample(float(t))
-        if not _closed_loop_rhs(xa, r, float(h), P, pp.m, pp.J, pp.J_inv, pp.g, pp.k_norm,
+        if not closed_loop_rhs(xa, r, float(h), P, pp.m, pp.J, pp.J_inv, pp.g, pp.k_norm,
                                 law_out, dx):
             control_law_fast(_measure(cl, t, xa), r, h, P)  # raises the law's StateError
             raise StateError("control law output is not finite")
@@ -316,13 +307,50 @@ def _fast_dynamics(cl: ClosedLoop, pp, delta: float, rule: str):
     return dynamics, margin
 
 
+def _check_tol(name: str, value) -> float:
+    """A finite tolerance >= 0, else ParameterError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not (np.isfinite(v) and v >= 0.0):
+        raise ParameterError(f"{name} must be finite and >= 0, got {value!r}")
+    return v
+
+
+#: rtol floor of solve_ivp (and of the compiled flow): 100 machine epsilons.
+_RTOL_FLOOR = 100.0 * float(np.finfo(float).eps)
+
+#: ``SimResult.solver`` of the three ways the continuous simulator can integrate a flow.
+SOLVER_COMPILED = "compiled DOP853 (flow.flow_arc)"
+SOLVER_SCIPY_FAST = "solve_ivp + compiled right-hand side"
+SOLVER_SCIPY = "solve_ivp + python-control dynamics"
+
+
+def _flow_plan(cl: ClosedLoop, fast: bool | None, method) -> tuple[object, object, str]:
+    """``(plant params or None, reference tape or None, solver)`` for simulate_hybrid."""
+    pp = _compiled_plant(cl)
+    if fast and pp is None:
+        raise ParameterError("fast=True needs the compiled rigid-body plant "
+                             "(mrpquad_models.quadrotor_iosys) without extra inputs")
+    if pp is None or fast is False:
+        return None, None, SOLVER_SCIPY
+    if method != "DOP853":
+        return pp, None, SOLVER_SCIPY_FAST
+    tape, _why = record_tape(cl.trajectory)
+    return pp, tape, SOLVER_COMPILED if tape is not None else SOLVER_SCIPY_FAST
+
+
 def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
                     jump_rule: str | None = None, max_jumps: int = 100, log_dt: float = 0.01,
                     rtol: float = 1e-9, atol: float = 1e-10, method: str = "DOP853",
                     max_step: float = np.inf,
                     progress: Callable[[float], None] | None = None,
                     fast: bool | None = None) -> SimResult:
-    """Simulate the hybrid closed loop (35): flows by solve_ivp, jumps located as events.
+    """Simulate the hybrid closed loop (35): flows integrated, jumps located as events.
+
+    Each flow arc (the MRP set fixed) is integrated until ``t_final`` or until the state
+    reaches the jump set of the rule (the event ``jump_margin >= 0``, located on the
+    solver's dense output); there the set flips and the next arc starts.
 
     Parameters
     ----------
@@ -341,16 +369,22 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     log_dt : float
         Spacing of logged rows (s); jumps are logged in addition.
     rtol, atol, method, max_step
-        Passed to ``solve_ivp``. The jump time is located by scipy's event root finder on
-        the dense output, to about ``rtol`` relative accuracy of the flow.
+        Solver settings as for ``scipy.integrate.solve_ivp`` (``rtol`` below 100 machine
+        epsilons is raised to that floor with a warning, as solve_ivp does). The jump time is
+        located on the dense output to about 4 machine epsilons.
     progress : callable, optional
         Called now and then with the simulated time reached (s), e.g. to draw a bar.
     fast : bool, optional
-        Evaluate the flow with the compiled closed-loop right-hand side
-        (:func:`_closed_loop_rhs`: the same law and plant kernels as ``cl.sys.dynamics``,
-        without python-control's per-call overhead; the same trajectory). Default: when the
-        plant is the compiled rigid body (:func:`mrpquad_models.quadrotor_iosys`). ``True``
-        for another plant raises ParameterError.
+        Default (None): when the plant is the compiled rigid body
+        (:func:`mrpquad_models.quadrotor_iosys`) the flow is integrated compiled, without
+        Python in the loop -- with ``method="DOP853"`` and a reference whose ``_fill`` can be
+        recorded (:mod:`mrpquad_ctrl.reference_tape`; the built-in trajectories can) by
+        :func:`mrpquad_ctrl.flow.flow_arc` (the whole arc, DOP853 with solve_ivp's step
+        control, one set of kernels); otherwise by ``solve_ivp`` on the compiled closed-loop
+        right-hand side :func:`mrpquad_ctrl.flow.closed_loop_rhs`. ``False``: ``solve_ivp``
+        on python-control's ``cl.sys.dynamics``. ``True`` for another plant raises
+        ParameterError. All three integrate the same equations; :attr:`SimResult.solver`
+        says which one ran.
 
     Returns
     -------
@@ -366,26 +400,28 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     >>> from mrpquad_ctrl.trajectory import PaperTrajectory
     >>> cl = mq.closed_loop_iosys(PaperTrajectory())
     >>> res = mq.simulate_hybrid(cl, mq.initial_state(yaw=1.5 * np.pi), t_final=2.0)
-    >>> res.termination, len(res.jumps), res.t.size
-    ('t_final', 0, 201)
+    >>> res.termination, len(res.jumps), res.t.size, res.solver
+    ('t_final', 0, 201, 'compiled DOP853 (flow.flow_arc)')
     """
-    pp = _compiled_plant(cl)
-    if fast and pp is None:
-        raise ParameterError("fast=True needs the compiled rigid-body plant "
-                             "(mrpquad_models.quadrotor_iosys) without extra inputs")
+    pp, tape, solver = _flow_plan(cl, fast, method)
     x = check_initial_state(x0)
     t_final = _check_time("t_final", t_final)
     log_dt = _check_time("log_dt", log_dt)
     max_step = _check_time("max_step", max_step, allow_inf=True)
     max_jumps = _check_count("max_jumps", max_jumps, 0)
+    rtol, atol = _check_tol("rtol", rtol), _check_tol("atol", atol)
     _check_rows(t_final / log_dt, f"t_final / log_dt = {t_final:g} / {log_dt:g}")
     rule = cl.params.jump_rule if jump_rule is None else jump_rule
     if rule not in JUMP_RULES:
         raise ParameterError(f"jump_rule must be one of {JUMP_RULES}, got {rule!r}")
+    if tape is not None and rtol < _RTOL_FLOOR:
+        warnings.warn(f"rtol = {rtol:g} is below 100 machine epsilons; using "
+                      f"{_RTOL_FLOOR:g}", UserWarning, stacklevel=2)
+        rtol = _RTOL_FLOOR
     P = cl.params.as_array()
     delta = cl.params.delta
     dynamics = margin = None
-    if pp is not None and fast is not False:
+    if pp is not None and tape is None:
         dynamics, margin = _fast_dynamics(cl, pp, delta, rule)
     h = shortest_set(_measure(cl, 0.0, x), cl.trajectory.sample(0.0), P) if h0 is None else h0
     if h not in (1, -1):
@@ -397,6 +433,16 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     failure: list[str] = []  # why the right-hand side could not be evaluated (divergence)
     next_report = [0.0]  # next simulated time at which to call progress
     grid = np.arange(0.0, t_final + 0.5 * log_dt, log_dt)[1:]
+    grid = grid[grid <= t_final]
+
+    def law_refusal(tt: float, xx: np.ndarray, hh: int) -> str:
+        """Why the right-hand side is not finite at (tt, xx): the law's own message."""
+        try:
+            control_law_fast(_measure(cl, tt, xx), cl.trajectory.sample(tt), hh, P)
+        except StateError as exc:
+            return f"t = {tt:.6g} s: {exc}"
+        return f"t = {tt:.6g} s: control law output is not finite"
+
     while True:
         # Jump priority on the boundary (HyEQ): apply any jump due at the current point.
         jumped, ev = _jump_event(cl, t, x, h, j, rule, located)
@@ -410,54 +456,37 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
         if t >= t_final:
             break
-        hh = h
-
-        def rhs(tt, xx, hh=hh):
-            if progress is not None and tt >= next_report[0]:
-                progress(tt)
-                next_report[0] = tt + t_final / 200.0
-            # A state the law refuses (non-finite, |q| far from 1) means the run diverged:
-            # a NaN derivative makes the solver stop with the accepted steps kept.
-            try:
-                if dynamics is not None:
-                    return dynamics(tt, xx, hh)
-                return cl.sys.dynamics(tt, xx, u_dist, params={"mrp_set": hh})
-            except StateError as exc:
-                failure.append(f"t = {tt:.6g} s: {exc}")
-                return np.full(xx.shape, np.nan)
-
-        def event(tt, xx, hh=hh):
-            if margin is not None:
-                return margin(tt, xx, hh)
-            try:
-                return jump_margin(_measure(cl, tt, xx), cl.trajectory.sample(tt), hh, P,
-                                   delta, rule)
-            except StateError:
-                return np.nan
-
-        event.terminal = True
-        event.direction = 1.0
         t_eval = grid[grid > t]
-        sol = solve_ivp(rhs, (t, t_final), x, method=method, t_eval=t_eval, events=event,
-                        rtol=rtol, atol=atol, max_step=max_step)
-        sol_t = np.asarray(sol.t, dtype=float)  # scipy returns [] if no t_eval point was reached
-        sol_y = np.asarray(sol.y, dtype=float).reshape(N_STATE, sol_t.size)
+        if tape is not None:
+            arc = flow_arc(closed_loop_model(tape, P, pp, h, delta, rule == "paper"), t, x,
+                           t_final, t_eval, rtol, atol, max_step, progress=progress)
+            sol_t, sol_y = arc.t, arc.y
+            if arc.status == "failed":
+                failure.append(law_refusal(arc.t_end, arc.y_end, h))
+            status = {"t_final": 0, "event": 1}.get(arc.status, -1)
+            solver_message = "Required step size is less than spacing between numbers."
+            t_ev, x_ev = arc.t_end, arc.y_end
+        else:
+            sol_t, sol_y, status, solver_message, t_ev, x_ev = _scipy_arc(
+                cl, t, x, h, t_final, t_eval, dynamics, margin, u_dist, P, delta, rule,
+                failure, progress, next_report,
+                {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step})
         ts.extend(sol_t), js.extend([j] * sol_t.size), hs.extend([h] * sol_t.size)
-        xs.extend(sol_y.T)
+        xs.extend(sol_y)
         if failure:
             termination, message = "diverged", f"diverged at {failure[0]}"
             break
-        if sol.status == -1:
-            termination = f"solver_failure: {sol.message}"
-            message = f"solver failure after t = {ts[-1]:.6g} s: {sol.message}"
+        if status == -1:
+            termination = f"solver_failure: {solver_message}"
+            message = f"solver failure after t = {ts[-1]:.6g} s: {solver_message}"
             break
-        if sol.status == 1:  # jump set reached
-            t, x = float(sol.t_events[0][0]), sol.y_events[0][0].copy()
+        if status == 1:  # jump set reached
+            t, x = float(t_ev), np.array(x_ev, dtype=float)
             located = True
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
             continue
-        t, x = t_final, sol_y[:, -1].copy()
-        if sol_t[-1] < t_final:
+        t, x = t_final, np.array(x_ev, dtype=float)
+        if sol_t.size == 0 or sol_t[-1] < t_final:
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
         break
     if termination == "jump_cap":
@@ -475,7 +504,47 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
         t_arr, x_arr, h_arr, j_arr = t_arr[ok], x_arr[ok], h_arr[ok], j_arr[ok]
     ref, law = _diagnostics(cl, t_arr, x_arr, h_arr)
     return SimResult("continuous", t_arr, j_arr, x_arr, h_arr, ref, law, jumps,
-                     termination, message=message)
+                     termination, message=message, solver=solver)
+
+
+def _scipy_arc(cl, t, x, hh, t_final, t_eval, dynamics, margin, u_dist, P, delta, rule,
+               failure, progress, next_report, solver_kw):
+    """One flow arc by ``solve_ivp``: ``(t, y (N, 13), status, solver message, t_end,
+    x_end)`` with status 0 (t_final), 1 (jump set reached at t_end) or -1 (solver failure).
+    A right-hand side the law refuses appends its reason to ``failure``."""
+
+    def rhs(tt, xx):
+        if progress is not None and tt >= next_report[0]:
+            progress(tt)
+            next_report[0] = tt + t_final / 200.0
+        # A state the law refuses (non-finite, |q| far from 1) means the run diverged:
+        # a NaN derivative makes the solver stop with the accepted steps kept.
+        try:
+            if dynamics is not None:
+                return dynamics(tt, xx, hh)
+            return cl.sys.dynamics(tt, xx, u_dist, params={"mrp_set": hh})
+        except StateError as exc:
+            failure.append(f"t = {tt:.6g} s: {exc}")
+            return np.full(xx.shape, np.nan)
+
+    def event(tt, xx):
+        if margin is not None:
+            return margin(tt, xx, hh)
+        try:
+            return jump_margin(_measure(cl, tt, xx), cl.trajectory.sample(tt), hh, P,
+                               delta, rule)
+        except StateError:
+            return np.nan
+
+    event.terminal = True
+    event.direction = 1.0
+    sol = solve_ivp(rhs, (t, t_final), x, t_eval=t_eval, events=event, **solver_kw)
+    sol_t = np.asarray(sol.t, dtype=float)  # scipy returns [] if no t_eval point was reached
+    sol_y = np.asarray(sol.y, dtype=float).reshape(N_STATE, sol_t.size).T
+    if sol.status == 1:
+        return sol_t, sol_y, 1, sol.message, float(sol.t_events[0][0]), sol.y_events[0][0]
+    x_end = sol_y[-1] if sol_t.size else x
+    return sol_t, sol_y, sol.status, sol.message, t_final, x_end
 
 
 def _plant_stepper(plant, substeps: int):

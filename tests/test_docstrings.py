@@ -37,7 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Modules whose ``__all__`` (or, without one, whose own public names) is the public API.
 PUBLIC_MODULES = ("mrpquad_ctrl", "mrpquad_ctrl.trajectory", "mrpquad_ctrl.analysis",
                   "mrpquad_ctrl.cosim", "mrpquad_models", "mrpquad_fmu", "mrpquad_fmu.native",
-                  "mrpquad_ctrl.vehicles", "mrpquad_ctrl.flat", "mrpquad_ctrl.adapters.rotorpy")
+                  "mrpquad_ctrl.vehicles", "mrpquad_ctrl.flat", "mrpquad_ctrl.adapters.rotorpy",
+                  "mrpquad_ctrl.flow", "mrpquad_ctrl.reference_tape")
 
 #: Main entry points: they must carry a runnable ``Examples`` section.
 NEED_EXAMPLES = (
