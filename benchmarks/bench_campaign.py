@@ -15,6 +15,11 @@ Run: ``python benchmarks/bench_campaign.py [--runs 1000] [--t-final 30] [--subse
    (solve_ivp on python-control's dynamics) and vs ``solve_ivp`` on the compiled right-hand
    side alone (the previous fast path).
 
+3. A continuous campaign: ``--continuous-runs`` runs of ``global`` (30 s) by
+   ``run_campaign(simulator="continuous")`` against the same starts through
+   ``simulate_hybrid`` one at a time (compiled, one thread) and with python-control's
+   right-hand side (``fast=False``), both measured on ``--subset`` runs and scaled.
+
 Not a test: nothing is asserted; targets are printed with "met" / "MISSED".
 """
 
@@ -30,6 +35,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from mrpquad_ctrl.campaigns.batch import simulate_batch
+from mrpquad_ctrl.campaigns.campaign import run_campaign
 from mrpquad_ctrl.campaigns.library import draw_initial_states, load_scenario
 from mrpquad_ctrl.hybrid import shortest_set
 from mrpquad_ctrl.iosys import closed_loop_iosys
@@ -115,6 +121,32 @@ def bench_continuous(t_final: float) -> None:
           f"{np.max(np.abs(res_f.x[:T.size, :3] - resp.states.T[:res_f.t.size, :3])):.3g} m")
 
 
+def bench_continuous_campaign(runs: int, subset: int) -> None:
+    """A continuous campaign (``run_campaign(simulator="continuous")``, a thread per core)
+    against the same starts one at a time with python-control's right-hand side
+    (``simulate_hybrid(fast=False)``, measured on ``subset`` runs and scaled)."""
+    sc = load_scenario("global")
+    X0, _ = draw_initial_states(sc, np.random.SeedSequence(0).spawn(runs))
+    run_campaign("global", ["mrp_hybrid"], 2, 0, simulator="continuous", t_final=0.1)
+    t_c, res = _timed(lambda: run_campaign("global", ["mrp_hybrid"], runs, 0,
+                                           simulator="continuous"))
+    cl = closed_loop_iosys(sc.trajectory, sc.params)
+    t_serial = _timed(lambda: [simulate_hybrid(cl, x, sc.t_final) for x in X0[:subset]])[0]
+    t_slow = _timed(lambda: [simulate_hybrid(cl, x, sc.t_final, fast=False)
+                             for x in X0[:subset]])[0]
+    scale = runs / subset
+    print(f"continuous campaign: {runs} runs of 'global' x {sc.t_final:g} s, mrp_hybrid, "
+          f"events located, {os.cpu_count()} threads")
+    print(f"  run_campaign(simulator='continuous') {t_c:8.2f} s  "
+          f"(success {100 * res.success_rate('mrp_hybrid'):.1f} %)")
+    print(f"  compiled flow, one thread            {t_serial * scale:8.2f} s  (measured on "
+          f"{subset} runs, scaled)")
+    print(f"  python-control rhs (fast=False)      {t_slow * scale:8.1f} s  (measured on "
+          f"{subset} runs, scaled)")
+    print(f"  ratio vs python-control              {t_slow * scale / t_c:8.1f} x;  threads: "
+          f"{t_serial * scale / t_c:.2f} x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000)
@@ -122,10 +154,12 @@ def main() -> None:
     ap.add_argument("--subset", type=int, default=20)
     ap.add_argument("--continuous-t-final", type=float, default=60.0)
     ap.add_argument("--skip-continuous", action="store_true")
+    ap.add_argument("--continuous-runs", type=int, default=200)
     a = ap.parse_args()
     bench_batch(a.runs, a.t_final, a.subset)
     if not a.skip_continuous:
         bench_continuous(a.continuous_t_final)
+        bench_continuous_campaign(a.continuous_runs, min(a.subset, a.continuous_runs))
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ Brent's method to the same tolerance) and the arc ends there.
 
 Work is done in slices of at most ``steps_per_call`` steps, so the caller can report progress
 and Ctrl-C is honoured between slices; slicing does not change the result (the solver's state
-carries over unchanged).
+carries over unchanged). A slice releases the GIL, so arcs run in parallel threads.
 """
 
 from __future__ import annotations
@@ -196,7 +196,7 @@ def _dense(F, y_old, t_old, hd, tau, out):  # pragma: no cover - jit
         out[i] += y_old[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _steps(model, tab, t_bound, rtol, atol, max_step, t_eval, y_eval, st, y, f, yx,
            max_steps):  # pragma: no cover - jit
     """Advance the arc by at most ``max_steps`` accepted steps; see the module docstring.

@@ -285,3 +285,46 @@ def test_a_law_kernel_joins_the_table_through_law_step(monkeypatch):
     a = simulate_batch(X0, traj, t_final=0.5, controller="mrp_law_only", full_log=True)
     b = simulate_batch(X0, traj, t_final=0.5, controller="mrp_memoryless", full_log=True)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u)
+
+
+# --------------------------------------------------------------------------- continuous campaigns
+def test_grid_rows_take_the_grid_prefix_and_the_post_jump_row():
+    from mrpquad_ctrl.campaigns.campaign import _grid_rows
+
+    t = np.array([0.0, 0.01, 0.015, 0.015, 0.02, 0.03, 0.03, 0.04])  # jump rows at 0.015, 0.03
+    assert _grid_rows(t, 0.01, 5).tolist() == [0, 1, 4, 6, 7]
+    assert _grid_rows(t, 0.01, 8).tolist() == [0, 1, 4, 6, 7]  # stops where the run stopped
+    assert _grid_rows(np.array([0.0, 0.02]), 0.01, 3).tolist() == [0]
+
+
+def test_continuous_campaign_succeeds_and_agrees_with_the_sampled_one():
+    """The same 16 starts of the ``global`` scenario, continuous hybrid loop (jumps located
+    as events, compiled DOP853) against the 100 Hz sampled batch: both succeed everywhere,
+    no run jumps, and settling times agree to the ZOH effect (< 1 s; the sampled loop
+    converges to the continuous one at first order in dt, tests/test_flow.py)."""
+    kw = {"runs": 16, "seed": 5}
+    c = run_campaign("global", ["mrp_hybrid"], simulator="continuous", chunk_size=3, **kw)
+    s = run_campaign("global", ["mrp_hybrid"], **kw)
+    mc, ms = c.metrics["mrp_hybrid"], s.metrics["mrp_hybrid"]
+    assert c.simulator == "continuous" and summarize(c)["simulator"] == "continuous"
+    assert mc["success"].all() and ms["success"].all()
+    assert np.array_equal(mc["n_jumps"], ms["n_jumps"])
+    assert np.max(np.abs(mc["settle_time"] - ms["settle_time"])) < 1.0
+    assert np.max(np.abs(mc["initial_att_err"] - ms["initial_att_err"])) < 1e-12
+    # chunking and threads do not change a continuous campaign
+    c2 = run_campaign("global", ["mrp_hybrid"], simulator="continuous", chunk_size=16, **kw)
+    for k in mc:
+        np.testing.assert_array_equal(mc[k], c2.metrics["mrp_hybrid"][k])
+
+
+@pytest.mark.parametrize(("scenario", "controller", "match"), [
+    ("global", "mrp_memoryless", "Zeno"),
+    ("global", "lee_se3", "only mrp_hybrid has a continuous"),
+    ("noisy", "mrp_hybrid", "measurement noise"),
+    ("realistic_ardrone2", "mrp_hybrid", "plant realistic:ardrone2"),
+])
+def test_continuous_campaign_refuses_what_it_cannot_run(scenario, controller, match):
+    with pytest.raises(ParameterError, match=match):
+        run_campaign(scenario, [controller], runs=1, simulator="continuous")
+    with pytest.raises(ParameterError, match="simulator must be one of"):
+        run_campaign("global", ["mrp_hybrid"], runs=1, simulator="rk4")

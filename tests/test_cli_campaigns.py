@@ -47,3 +47,17 @@ def test_sweep_bad_input_exits_2_and_writes_nothing(tmp_path, extra):
 
 def test_sweep_needs_out():
     assert main(["-q", "sweep", "--runs", "2"]) == 2
+
+
+def test_sweep_continuous_writes_the_simulator_and_refuses_baselines(tmp_path, capsys):
+    out = tmp_path / "cont"
+    argv = ["-q", "sweep", "--scenario", "upside_down", "--runs", "2", "--controllers",
+            "mrp_hybrid", "--simulator", "continuous", "--out", str(out)]
+    assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulator"] == "continuous"
+    assert summary["controllers"]["mrp_hybrid"]["success_rate"] == 1.0
+    bad = tmp_path / "bad"
+    assert main(["-q", "sweep", "--runs", "2", "--controllers", "mrp_hybrid,lee_se3",
+                 "--simulator", "continuous", "--out", str(bad)]) == 2
+    assert "lee_se3" in capsys.readouterr().err and not bad.exists()

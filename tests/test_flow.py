@@ -288,3 +288,26 @@ def test_other_methods_use_solve_ivp_on_the_compiled_rhs():
     b = mq.simulate_hybrid(cl, sc.x0, 1.0, method="RK45", fast=False)
     assert a.solver == SOLVER_SCIPY_FAST and b.solver == SOLVER_SCIPY
     assert np.max(np.abs(a.x - b.x)) <= 1e-12
+
+
+def test_sampled_loop_converges_to_the_continuous_one_at_first_order():
+    """Independent check that the compiled continuous flow and the sampled simulator (ZOH,
+    RK4 plant, HybridController) integrate the same closed loop: on a tumbling, falling
+    start of the ``global`` scenario the sampled trajectory approaches the continuous one as
+    the sample period shrinks, the gap falling tenfold per tenfold smaller dt (the
+    first-order effect of the hold)."""
+    from mrpquad_ctrl.campaigns.library import draw_initial_states, load_scenario
+
+    sc = load_scenario("global")
+    x0 = draw_initial_states(sc, np.random.SeedSequence(0).spawn(10))[0][9]
+    cl = mq.closed_loop_iosys(sc.trajectory, sc.params)
+    cont = mq.simulate_hybrid(cl, x0, 12.0)
+    assert cont.solver == SOLVER_COMPILED and not cont.jumps
+    gaps = []
+    for dt, substeps in ((0.01, 10), (0.001, 1)):
+        samp = mq.simulate_sampled(cl, x0, 12.0, dt=dt, substeps=substeps)
+        on_grid = samp.x[::round(0.01 / dt)]
+        assert on_grid.shape == cont.x.shape
+        gaps.append(np.max(np.linalg.norm(on_grid[:, :3] - cont.x[:, :3], axis=1)))
+    assert gaps[0] > 0.1  # a visible hold effect on this start (0.32 m)
+    assert 8.0 < gaps[0] / gaps[1] < 12.0

@@ -132,6 +132,14 @@ def _log_row(y, app, M_p, n_jumps, row):
     row[7] = n_jumps
 
 
+@njit(cache=True, error_model="numpy", nogil=True)
+def log_rows(X, L, M_p, J, out):  # pragma: no cover - jit
+    """:data:`LOG_CHANNELS` of each row of a one-run log: state ``X`` (N, 13), law output
+    ``L`` (N, N_LAW_OUT), jump count ``J`` (N,), into ``out`` (N, len(LOG_CHANNELS))."""
+    for k in range(X.shape[0]):
+        _log_row(X[k], L[k], M_p, J[k], out[k])
+
+
 def _batch_loop(step, log_row):
     """Source of the compiled batch loop around the step kernel ``step`` and the log-row
     function ``log_row`` (see :func:`batch_kernel`)."""

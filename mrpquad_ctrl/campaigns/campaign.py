@@ -10,12 +10,23 @@ Backends: ``"local"`` runs chunks in this process, each chunk one parallel batch
 cores (numba ``prange``); ``"dask"`` submits the chunks as tasks to a ``dask.distributed``
 scheduler (``scheduler``: its address or a ``Client``), each worker running its chunk's
 batch on its own cores.
+
+Simulators: ``"sampled"`` (default) is the batch simulator of the sampled-data loop (100 Hz
+ZOH, RK4 plant; every controller). ``"continuous"`` runs each start through
+:func:`~mrpquad_ctrl.simulate_hybrid` -- the continuous hybrid closed loop (35) of the paper,
+jumps located as events, the flow integrated by the compiled DOP853 of
+:mod:`mrpquad_ctrl.flow` -- for ``mrp_hybrid`` on the rigid-body plant without measurement
+noise; the metrics are computed on the same ``dt`` grid. Locally the chunks run on a thread
+per core (the compiled flow releases the GIL). Memoryless switching (``delta = 0``) has no
+continuous-time meaning (the jump map lands back in the jump set: Zeno), and the baselines
+have no continuous hybrid simulator here, so a continuous campaign of those is refused.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,12 +39,17 @@ from .batch import LOG_CHANNELS, get_controller, simulate_batch
 from .library import LibraryScenario, draw_initial_states, load_scenario
 from .metrics import METRIC_NAMES, batch_metrics, run_metrics
 
-__all__ = ["CampaignResult", "run_campaign", "run_chunk", "summarize", "write_outputs"]
+__all__ = ["SIMULATORS", "CampaignResult", "run_campaign", "run_chunk", "summarize",
+           "write_outputs"]
 
 #: Quantiles reported in ``summary.json``.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 #: Default runs per chunk (a task of the Dask backend; one batch launch locally).
 DEFAULT_CHUNK = 250
+#: Default runs per chunk of a continuous campaign (a thread's unit of work).
+DEFAULT_CHUNK_CONTINUOUS = 25
+#: The campaign simulators (see the module notes).
+SIMULATORS = ("sampled", "continuous")
 
 
 @dataclass
@@ -49,6 +65,10 @@ class CampaignResult:
     metrics : dict controller -> dict metric -> (runs,) array
     x0 : (runs, 13) array
         The initial states drawn (shared by all controllers).
+    t_final : float
+        Horizon (s).
+    simulator : {"sampled", "continuous"}
+        Which simulator ran (see the module notes).
     """
 
     scenario: str
@@ -58,20 +78,53 @@ class CampaignResult:
     metrics: dict[str, dict[str, np.ndarray]]
     x0: np.ndarray
     t_final: float
+    simulator: str = "sampled"
 
     def success_rate(self, controller: str) -> float:
         """Fraction of successful runs (see :mod:`.metrics`)."""
         return float(np.mean(self.metrics[controller]["success"]))
 
 
-def _one_run_channels(res, params) -> dict[str, np.ndarray]:
-    """The batch log channels of a :class:`~mrpquad_ctrl.simulate.SimResult` (one-run path)."""
-    from .batch import _log_row
+def _one_run_channels(res, params, rows: np.ndarray) -> dict[str, np.ndarray]:
+    """The batch log channels (1, len(rows)) of rows ``rows`` of a one-run
+    :class:`~mrpquad_ctrl.simulate.SimResult`."""
+    from .batch import log_rows
 
-    rows = np.empty((res.t.size, len(LOG_CHANNELS)))
-    for k in range(res.t.size):
-        _log_row(res.x[k], res.law[k], params.M_p, float(res.j[k]), rows[k])
-    return {c: rows[None, :, i] for i, c in enumerate(LOG_CHANNELS)}
+    out = np.empty((rows.size, len(LOG_CHANNELS)))
+    log_rows(np.ascontiguousarray(res.x[rows]), np.ascontiguousarray(res.law[rows]),
+             float(params.M_p), np.ascontiguousarray(res.j[rows], dtype=float), out)
+    return {c: out[None, :, i] for i, c in enumerate(LOG_CHANNELS)}
+
+
+def _grid_rows(t: np.ndarray, dt: float, K: int) -> np.ndarray:
+    """Indices of the rows of a run's log on the grid ``k dt``, k = 0 .. K-1 (a prefix:
+    up to the first grid time the run did not reach). Where a jump logs two rows at one
+    grid time, the post-jump row is taken."""
+    k = np.rint(np.asarray(t) / dt).astype(np.int64)
+    on = (np.abs(t - k * dt) <= 1e-6 * dt) & (k >= 0) & (k < K)
+    rows = np.full(K, -1, dtype=np.int64)
+    np.maximum.at(rows, k[on], np.flatnonzero(on))  # of two rows at one time, the later
+    missing = np.flatnonzero(rows < 0)
+    return rows[:missing[0]] if missing.size else rows
+
+
+def _runs_metrics(results, params, t_final: float, dt: float) -> dict[str, np.ndarray]:
+    """:func:`run_metrics` of one-run :class:`~mrpquad_ctrl.simulate.SimResult` s on the
+    ``dt`` grid (NaN after a run stopped)."""
+    K = round(t_final / dt) + 1
+    cols: dict[str, list] = {}
+    for res in results:
+        rows = _grid_rows(res.t, dt, K)
+        ch = _one_run_channels(res, params, rows)
+        for c, v in ch.items():
+            pad = np.full((1, K), np.nan)
+            pad[0, :rows.size] = v[0]
+            ch[c] = pad
+        m = run_metrics(np.arange(K) * dt, ch, np.array([res.completed]),
+                        np.array([len(res.jumps)]))
+        for k, v in m.items():
+            cols.setdefault(k, []).append(v[0])
+    return {k: np.array(v) for k, v in cols.items()}
 
 
 def _run_one_path(sc: LibraryScenario, controller: str, X0: np.ndarray, t_final: float,
@@ -88,31 +141,83 @@ def _run_one_path(sc: LibraryScenario, controller: str, X0: np.ndarray, t_final:
         raise ParameterError(f"scenario {sc.name!r} (plant {sc.plant}) runs the one-run path, "
                              f"which has only the controller mrp_hybrid, not {controller!r}")
     rp = RotorcraftParams.from_vehicle(sc.vehicle)
-    plant = realistic_iosys(rp)
-    cl = closed_loop_iosys(sc.trajectory, sc.params, plant=plant)
-    cols: dict[str, list] = {}
-    for x0 in X0:
-        res = simulate_sampled(cl, realistic_initial_state(x0, rp), t_final, dt=dt, substeps=substeps)
-        K = round(t_final / dt) + 1
-        ch = _one_run_channels(res, sc.params)
-        for c, v in ch.items():
-            pad = np.full((1, K), np.nan)
-            pad[0, :v.shape[1]] = v[0]
-            ch[c] = pad
-        m = run_metrics(np.arange(K) * dt, ch, np.array([res.completed]),
-                        np.array([len(res.jumps)]))
-        for k, v in m.items():
-            cols.setdefault(k, []).append(v[0])
-    return {k: np.array(v) for k, v in cols.items()}
+    cl = closed_loop_iosys(sc.trajectory, sc.params, plant=realistic_iosys(rp))
+    results = [simulate_sampled(cl, realistic_initial_state(x0, rp), t_final, dt=dt,
+                                substeps=substeps) for x0 in X0]
+    return _runs_metrics(results, sc.params, t_final, dt)
+
+
+def check_continuous(sc: LibraryScenario, controller: str) -> None:
+    """Raise ParameterError if ``controller`` on ``sc`` has no continuous campaign (see the
+    module notes).
+
+    Parameters
+    ----------
+    sc : LibraryScenario
+        The scenario.
+    controller : str
+        A controller name.
+
+    Raises
+    ------
+    ParameterError
+        With the reason and what to use instead.
+    """
+    if controller != "mrp_hybrid":
+        why = ("memoryless switching (delta = 0) is Zeno in continuous time"
+               if controller == "mrp_memoryless" else
+               "only mrp_hybrid has a continuous hybrid simulator")
+        raise ParameterError(f"--simulator continuous runs mrp_hybrid only, not {controller!r}"
+                             f" ({why}); use --simulator sampled for it")
+    if sc.vehicle is not None or sc.noise_std is not None:
+        what = f"plant {sc.plant}" if sc.vehicle is not None else "measurement noise"
+        raise ParameterError(f"scenario {sc.name!r} ({what}) is a sampled-data scenario; "
+                             f"--simulator continuous needs the rigid-body plant and exact "
+                             f"measurements")
+
+
+def _run_continuous(sc: LibraryScenario, X0: np.ndarray, t_final: float, dt: float
+                    ) -> dict[str, np.ndarray]:
+    """Runs of ``mrp_hybrid`` by :func:`~mrpquad_ctrl.simulate_hybrid`, one each."""
+    from ..iosys import closed_loop_iosys
+    from ..simulate import simulate_hybrid
+
+    cl = closed_loop_iosys(sc.trajectory, sc.params)
+    results = [simulate_hybrid(cl, x0, t_final, h0=sc.mrp_set, log_dt=dt) for x0 in X0]
+    return _runs_metrics(results, sc.params, t_final, dt)
 
 
 def run_chunk(scenario: str, controller: str, X0: np.ndarray, keys: np.ndarray,
-              t_final: float, dt: float = 0.01, substeps: int = 10, log_every: int = 1
-              ) -> dict[str, np.ndarray]:
+              t_final: float, dt: float = 0.01, substeps: int = 10, log_every: int = 1,
+              simulator: str = "sampled") -> dict[str, np.ndarray]:
     """Metrics of the runs ``X0`` (with noise keys ``keys``) of a library scenario under one
-    controller: the unit of work of both backends (a Dask task)."""
+    controller: the unit of work of both backends (a Dask task).
+
+    Parameters
+    ----------
+    scenario : str
+        Library scenario name.
+    controller : str
+        Controller name.
+    X0 : (N, 13) array
+        Initial states.
+    keys : (N,) uint64 array
+        Measurement-noise keys.
+    t_final, dt, substeps, log_every
+        As :func:`run_campaign`.
+    simulator : {"sampled", "continuous"}
+        See the module notes.
+
+    Returns
+    -------
+    dict of (N,) arrays
+        The metrics (:data:`~mrpquad_ctrl.campaigns.metrics.METRIC_NAMES`).
+    """
     sc = load_scenario(scenario)
     get_controller(controller)
+    if simulator == "continuous":
+        check_continuous(sc, controller)
+        return _run_continuous(sc, X0, t_final, dt)
     if sc.vehicle is not None:
         return _run_one_path(sc, controller, X0, t_final, dt, substeps)
     res = simulate_batch(X0, sc.trajectory, t_final=t_final, params=sc.params, dt=dt,
@@ -128,7 +233,7 @@ def _chunks(runs: int, size: int) -> list[slice]:
 def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
                  backend: str = "local", scheduler=None, chunk_size: int | None = None,
                  t_final: float | None = None, dt: float = 0.01, substeps: int = 10,
-                 log_every: int = 1,
+                 log_every: int = 1, simulator: str = "sampled",
                  progress: Callable[[int], None] | None = None) -> CampaignResult:
     """Run ``runs`` seeded runs of a library scenario under each controller.
 
@@ -150,7 +255,10 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
     t_final : float, optional
         Horizon (s); default the scenario's.
     dt, substeps, log_every
-        As :func:`~mrpquad_ctrl.campaigns.batch.simulate_batch`.
+        As :func:`~mrpquad_ctrl.campaigns.batch.simulate_batch` (``dt``: also the metrics
+        grid of a continuous campaign).
+    simulator : {"sampled", "continuous"}
+        See the module notes; ``"continuous"`` runs ``mrp_hybrid`` only.
     progress : callable, optional
         Called with the number of runs finished so far (all controllers), e.g. a tqdm bar.
 
@@ -165,12 +273,18 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
     controllers = list(controllers)
     if not controllers:
         raise ParameterError("give at least one controller")
+    if simulator not in SIMULATORS:
+        raise ParameterError(f"simulator must be one of {SIMULATORS}, got {simulator!r}")
+    continuous = simulator == "continuous"
+    sc = load_scenario(scenario)
     for c in controllers:
         get_controller(c)
-    sc = load_scenario(scenario)
+        if continuous:
+            check_continuous(sc, c)
     tf = sc.t_final if t_final is None else float(t_final)
     X0, keys = draw_initial_states(sc, np.random.SeedSequence(int(seed)).spawn(int(runs)))
-    parts = _chunks(int(runs), chunk_size or DEFAULT_CHUNK)
+    parts = _chunks(int(runs), chunk_size or (DEFAULT_CHUNK_CONTINUOUS if continuous
+                                              else DEFAULT_CHUNK))
     tasks = [(c, s) for c in controllers for s in parts]
     done = [0]
 
@@ -180,7 +294,17 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
             progress(done[0])
 
     results: dict[tuple[str, int], dict] = {}
-    if backend == "local":
+    if backend == "local" and continuous:  # a thread per core: the compiled flow drops the GIL
+        from concurrent.futures import ThreadPoolExecutor, as_completed
+
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            futs = {pool.submit(run_chunk, scenario, c, X0[s], keys[s], tf, dt, substeps,
+                                log_every, simulator): (c, s) for c, s in tasks}
+            for fut in as_completed(futs):
+                c, s = futs[fut]
+                results[c, s.start] = fut.result()
+                tick(s)
+    elif backend == "local":
         for c, s in tasks:
             results[c, s.start] = run_chunk(scenario, c, X0[s], keys[s], tf, dt, substeps,
                                             log_every)
@@ -193,7 +317,7 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
             futs = {client.submit(run_chunk, scenario, c, X0[s], keys[s], tf, dt, substeps,
-                                  log_every, pure=False): (c, s) for c, s in tasks}
+                                  log_every, simulator, pure=False): (c, s) for c, s in tasks}
             for fut in as_completed(futs):
                 c, s = futs[fut]
                 results[c, s.start] = fut.result()
@@ -205,7 +329,8 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
         raise ParameterError(f"backend must be 'local' or 'dask', got {backend!r}")
     metrics = {c: {k: np.concatenate([results[c, s.start][k] for s in parts])
                    for k in METRIC_NAMES} for c in controllers}
-    return CampaignResult(scenario, int(seed), int(runs), controllers, metrics, X0, tf)
+    return CampaignResult(scenario, int(seed), int(runs), controllers, metrics, X0, tf,
+                          simulator)
 
 
 def _q(v: np.ndarray) -> dict[str, float | None]:
@@ -219,7 +344,7 @@ def summarize(res: CampaignResult) -> dict:
     """``summary.json``'s content: per controller the runs, success rate and metric quantiles
     (NaN-free: a metric without finite values gives ``null``)."""
     out = {"mrpquad_version": __version__, "scenario": res.scenario, "seed": res.seed,
-           "runs": res.runs, "t_final": res.t_final,
+           "runs": res.runs, "t_final": res.t_final, "simulator": res.simulator,
            "success_definition": "reached t_final, final |p~| < 5 cm and attitude error "
                                  "< 5 deg (mrpquad_ctrl.campaigns.metrics)",
            "controllers": {}}

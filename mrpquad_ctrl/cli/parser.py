@@ -252,6 +252,10 @@ def _add_campaign_options(p, runs: bool) -> None:
                         "(default: 0)")
     p.add_argument("--t-final", type=float, default=None, metavar="S",
                    help="horizon in s (default: the scenario's)")
+    p.add_argument("--simulator", choices=("sampled", "continuous"), default="sampled",
+                   help="sampled: the batch simulator of the 100 Hz sampled loop (every "
+                        "controller); continuous: the continuous hybrid closed loop, jumps "
+                        "located as events (mrp_hybrid on the rigid-body plant)")
     p.add_argument("--min-success", type=float, default=0.0, metavar="RATE",
                    help="exit 1 if a controller's success rate is below RATE in [0, 1] "
                         "(default 0: never)")

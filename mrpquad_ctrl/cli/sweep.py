@@ -58,6 +58,11 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler=None,
         raise CLIError("--out DIR is required")
     names = controller_names(args.controllers)
     sc = load_scenario(args.scenario)
+    if args.simulator == "continuous":
+        from ..campaigns.campaign import check_continuous
+
+        for c in names:
+            check_continuous(sc, c)
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     tf = (None if args.t_final is None
@@ -70,7 +75,8 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler=None,
     with progress_bar(runs * len(names), f"{sc.name}: runs", unit="runs", enabled=show) as upd:
         res = run_campaign(sc.name, names, runs, args.seed, t_final=tf,
                            backend="local" if scheduler is None else "dask",
-                           scheduler=scheduler, chunk_size=chunk, progress=upd)
+                           scheduler=scheduler, chunk_size=chunk,
+                           simulator=args.simulator, progress=upd)
     with staged_folder(out) as tmp:
         summary = write_outputs(res, tmp)
     print(_table(summary))
