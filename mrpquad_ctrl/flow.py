@@ -44,6 +44,7 @@ from numba import njit
 
 from mrpquad_models.quadrotor import _output_kernel, _rhs_into
 
+from .errors import ParameterError
 from .hybrid import jump_margin_kernel
 from .law import N_LAW_OUT, law_kernel
 from .reference_tape import ReferenceTape, eval_tape
@@ -96,8 +97,12 @@ def dop853_tableau() -> tuple[np.ndarray, ...]:
     """scipy's DOP853 coefficients ``(A, B, C, E3, E5, D, A_EXTRA, C_EXTRA)`` as arrays."""
     from scipy.integrate import DOP853
 
-    return tuple(np.ascontiguousarray(getattr(DOP853, k), dtype=float)
-                 for k in ("A", "B", "C", "E3", "E5", "D", "A_EXTRA", "C_EXTRA"))
+    out = []
+    for k in ("A", "B", "C", "E3", "E5", "D", "A_EXTRA", "C_EXTRA"):
+        a = np.array(getattr(DOP853, k), dtype=float)  # a copy, read-only: shared by all runs
+        a.flags.writeable = False
+        out.append(a)
+    return tuple(out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -141,7 +146,7 @@ def _init(model, t0, t_bound, rtol, atol, max_step, st, y, f, yx):  # pragma: no
     n = y.size
     r, v = np.empty(N_REF), np.empty(model[0].shape[0] + 1)
     law_out, b = np.empty(N_LAW_OUT), np.empty(N_LAW_OUT)
-    st[_NFEV] = 1.0
+    st[_NFEV], st[_NSTEP], st[_IEVAL] = 1.0, 0.0, 0.0
     if not _f(model, t0, y, r, v, law_out, f):
         st[_TX] = t0
         _copy(y, yx)
@@ -176,7 +181,6 @@ def _init(model, t0, t_bound, rtol, atol, max_step, st, y, f, yx):  # pragma: no
         h_abs = min(100.0 * h0, h1, interval, max_step)
     st[_T], st[_H] = t0, h_abs
     st[_G] = _margin(model, t0, y, r, v, law_out, b)
-    st[_NSTEP], st[_IEVAL] = 0.0, 0.0
     return PAUSED
 
 
@@ -422,7 +426,8 @@ def flow_arc(model: tuple, t0: float, x0: np.ndarray, t_bound: float, t_eval: np
     t_eval : (M,) array
         Increasing output times in ``(t0, t_bound]``.
     rtol, atol : float
-        Tolerances, as for ``solve_ivp`` (``rtol`` >= 100 eps).
+        Tolerances, as for ``solve_ivp`` (``rtol`` >= 0, raised to 100 eps as solve_ivp
+        does; ``atol`` > 0).
     max_step : float
         Largest step (s).
     progress : callable, optional
@@ -434,17 +439,36 @@ def flow_arc(model: tuple, t0: float, x0: np.ndarray, t_bound: float, t_eval: np
     -------
     FlowArc
         The output rows and how the arc ended.
+
+    Raises
+    ------
+    ParameterError
+        Times, tolerances or ``steps_per_call`` out of range.
     """
+    t0, t_bound = float(t0), float(t_bound)
+    t_eval = np.ascontiguousarray(t_eval, dtype=float)
+    if not (math.isfinite(t0) and math.isfinite(t_bound) and t0 < t_bound):
+        raise ParameterError(f"need finite t0 < t_bound, got {t0!r}, {t_bound!r}")
+    if t_eval.ndim != 1 or (t_eval.size and not (
+            t_eval[0] > t0 and t_eval[-1] <= t_bound and np.all(np.diff(t_eval) > 0))):
+        raise ParameterError("t_eval must be increasing times in (t0, t_bound]")
+    if not (float(rtol) >= 0.0 and float(atol) > 0.0 and math.isfinite(rtol)
+            and math.isfinite(atol) and float(max_step) > 0.0):
+        raise ParameterError(f"need rtol >= 0, atol > 0 (finite) and max_step > 0, got "
+                             f"{rtol!r}, {atol!r}, {max_step!r}")
+    if isinstance(steps_per_call, bool) or not isinstance(steps_per_call, int) \
+            or steps_per_call < 1:
+        raise ParameterError(f"steps_per_call must be an integer >= 1, got {steps_per_call!r}")
+    rtol, atol, max_step = max(float(rtol), 100.0 * _EPS), float(atol), float(max_step)
     tab = dop853_tableau()
     y = np.array(x0, dtype=float)
     f, yx = np.empty_like(y), np.empty_like(y)
-    t_eval = np.ascontiguousarray(t_eval, dtype=float)
     y_eval = np.empty((t_eval.size, y.size))
     st = np.zeros(7)
-    st[_T], st[_NSTEP] = float(t0), -1.0  # _steps starts with _init
+    st[_T], st[_NSTEP] = t0, -1.0  # _steps starts with _init
     code = PAUSED
     while code == PAUSED:
-        code = _steps(model, tab, float(t_bound), rtol, atol, max_step, t_eval, y_eval, st, y,
+        code = _steps(model, tab, t_bound, rtol, atol, max_step, t_eval, y_eval, st, y,
                       f, yx, steps_per_call)
         if progress is not None:
             progress(float(st[_T]))

@@ -37,9 +37,9 @@ __all__ = ["ReferenceTape", "record_tape"]
 OP_CONST, OP_ADD, OP_SUB, OP_MUL, OP_DIV, OP_POW, OP_NEG, OP_COS, OP_SIN = range(9)
 
 #: Times at which a recorded tape is compared with ``sample`` (s); spread over short and
-#: long horizons and both signs so that a ``_fill`` reading ``t`` behind the tracer's back
-#: is caught.
-CHECK_TIMES = (0.0, 0.137, 1.0, 2.718281828, 13.7, 61.25, 333.3, -7.5)
+#: long horizons so that a ``_fill`` reading ``t`` behind the tracer's back is caught (the
+#: simulators evaluate the reference only at t >= 0).
+CHECK_TIMES = (0.0, 0.137, 1.0, 2.718281828, 13.7, 61.25, 333.3)
 
 
 class TapeError(Exception):
@@ -91,6 +91,7 @@ class _Recorder:
     def __init__(self) -> None:
         self.ops: list[tuple[int, int, int]] = []
         self.consts: list[float] = []
+        self.refused = ""  # set when an operation was refused, even if _fill caught it
 
     def emit(self, op: int, a: int, b: int = 0) -> _Node:
         self.ops.append((op, a, b))
@@ -100,10 +101,12 @@ class _Recorder:
         """Slot of a tracer, or of a new constant for a real number."""
         if isinstance(x, _Node):
             if x.rec is not self:
-                raise TapeError("a tracer of another recording was mixed in")
+                self.refused = "a tracer of another recording was mixed in"
+                raise TapeError(self.refused)
             return x.slot
         if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
-            raise TapeError(f"operation with a {type(x).__name__}")
+            self.refused = f"operation with a {type(x).__name__}"
+            raise TapeError(self.refused)
         self.consts.append(float(x))
         return self.emit(OP_CONST, len(self.consts) - 1).slot
 
@@ -134,7 +137,8 @@ class _Node:
     def __pos__(self): return self
 
     def _refuse(self, *_args: Any) -> Any:
-        raise TapeError("t is used in a comparison, a conversion or an unsupported function")
+        self.rec.refused = "t is used in a comparison, a conversion or an unsupported function"
+        raise TapeError(self.rec.refused)
 
     __bool__ = __float__ = __int__ = __index__ = __complex__ = _refuse
     __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = _refuse
@@ -160,14 +164,14 @@ class _Out:
         self.rec = rec
         self.cols: dict[int, int] = {}
 
-    @staticmethod
-    def _col(key: Any) -> int:
+    def _col(self, key: Any) -> int:
         if isinstance(key, tuple) and len(key) == 2 and key[0] is Ellipsis:
             key = key[1]
         if isinstance(key, (int, np.integer)) and not isinstance(key, bool) \
                 and 0 <= int(key) < N_REF:
             return int(key)
-        raise TapeError(f"out is indexed with {key!r} (only out[..., k] is recorded)")
+        self.rec.refused = f"out is indexed with {key!r} (only out[..., k] is recorded)"
+        raise TapeError(self.rec.refused)
 
     def __setitem__(self, key: Any, value: Any) -> None:
         self.cols[self._col(key)] = self.rec.operand(value)
@@ -198,24 +202,30 @@ def record_tape(trajectory: Any) -> tuple[ReferenceTape | None, str]:
         return None, f"{type(trajectory).__name__} has no _fill(t, out, cos, sin) to record"
     rec = _Recorder()
     out = _Out(rec)
+    name = type(trajectory).__name__
     try:
         fill(_Node(rec, 0), out, _COS, _SIN)
     except TapeError as exc:
-        return None, f"{type(trajectory).__name__}._fill cannot be recorded: {exc}"
-    except (TypeError, ValueError, AttributeError, ArithmeticError) as exc:
-        return None, (f"{type(trajectory).__name__}._fill cannot be recorded: "
-                      f"{type(exc).__name__}: {exc}")
+        return None, f"{name}._fill cannot be recorded: {exc}"
+    except Exception as exc:  # noqa: BLE001 - any failure of the trace means: do not record
+        return None, f"{name}._fill cannot be recorded: {type(exc).__name__}: {exc}"
+    if rec.refused:  # _fill caught the tracer's refusal and went on: the tape is not _fill
+        return None, f"{name}._fill cannot be recorded: {rec.refused}"
     cols = np.full(N_REF, -1, dtype=np.int64)
     for k, slot in out.cols.items():
         cols[k] = slot
     ops = np.array(rec.ops, dtype=np.int64).reshape(-1, 3)
     tape = ReferenceTape(ops, np.array(rec.consts, dtype=float), cols)
     for t in CHECK_TIMES:
-        want = np.asarray(trajectory.sample(t), dtype=float)
+        try:
+            want = np.asarray(trajectory.sample(t), dtype=float)
+        except Exception as exc:  # noqa: BLE001 - the reference itself fails at a check time
+            return None, (f"{name}: sample({t:g}) raised {type(exc).__name__}: {exc}; the tape "
+                          f"is not checked, so not used")
         got = tape.sample(t)
         if want.shape != got.shape or not np.allclose(got, want, rtol=1e-13, atol=1e-13):
-            return None, (f"{type(trajectory).__name__}: the recorded tape differs from "
-                          f"sample() at t = {t:g} s (does _fill read t another way?)")
+            return None, (f"{name}: the recorded tape differs from sample() at t = {t:g} s "
+                          f"(does _fill read t another way?)")
     return tape, ""
 
 

@@ -307,14 +307,22 @@ def _fast_dynamics(cl: ClosedLoop, pp, delta: float, rule: str):
     return dynamics, margin
 
 
-def _check_tol(name: str, value) -> float:
-    """A finite tolerance >= 0, else ParameterError naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not (np.isfinite(v) and v >= 0.0):
-        raise ParameterError(f"{name} must be finite and >= 0, got {value!r}")
-    return v
+def _check_tol(name: str, value, positive: bool):
+    """A tolerance: a finite real (``> 0`` if ``positive``, else ``>= 0``) or a (13,) array
+    of them (per state component, as solve_ivp accepts), else ParameterError naming it."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number or a ({N_STATE},) array, "
+                             f"got {value!r}") from None
+    if isinstance(value, (bool, str, bytes)) or arr.shape not in ((), (N_STATE,)):
+        raise ParameterError(f"{name} must be a real number or a ({N_STATE},) array, "
+                             f"got {value!r}")
+    bad = ~np.isfinite(arr) | ((arr <= 0.0) if positive else (arr < 0.0))
+    if np.any(bad):
+        raise ParameterError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, "
+                             f"got {value!r}")
+    return float(arr) if arr.ndim == 0 else arr
 
 
 #: rtol floor of solve_ivp (and of the compiled flow): 100 machine epsilons.
@@ -326,7 +334,8 @@ SOLVER_SCIPY_FAST = "solve_ivp + compiled right-hand side"
 SOLVER_SCIPY = "solve_ivp + python-control dynamics"
 
 
-def _flow_plan(cl: ClosedLoop, fast: bool | None, method) -> tuple[object, object, str]:
+def _flow_plan(cl: ClosedLoop, fast: bool | None, method, scalar_tol: bool
+               ) -> tuple[object, object, str]:
     """``(plant params or None, reference tape or None, solver)`` for simulate_hybrid."""
     pp = _compiled_plant(cl)
     if fast and pp is None:
@@ -334,7 +343,7 @@ def _flow_plan(cl: ClosedLoop, fast: bool | None, method) -> tuple[object, objec
                              "(mrpquad_models.quadrotor_iosys) without extra inputs")
     if pp is None or fast is False:
         return None, None, SOLVER_SCIPY
-    if method != "DOP853":
+    if method != "DOP853" or not scalar_tol:
         return pp, None, SOLVER_SCIPY_FAST
     tape, _why = record_tape(cl.trajectory)
     return pp, tape, SOLVER_COMPILED if tape is not None else SOLVER_SCIPY_FAST
@@ -367,11 +376,13 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     max_jumps : int
         Jump cap (Zeno guard); the run stops with ``termination = "jump_cap"``.
     log_dt : float
-        Spacing of logged rows (s); jumps are logged in addition.
+        Spacing of logged rows (s), plus a row at ``t_final``; jumps are logged in addition.
     rtol, atol, method, max_step
-        Solver settings as for ``scipy.integrate.solve_ivp`` (``rtol`` below 100 machine
-        epsilons is raised to that floor with a warning, as solve_ivp does). The jump time is
-        located on the dense output to about 4 machine epsilons.
+        Solver settings as for ``scipy.integrate.solve_ivp``: ``rtol >= 0`` (below 100
+        machine epsilons it is raised to that floor with a warning, as solve_ivp does),
+        ``atol > 0`` (the state has exact zeros, so a zero atol has no error scale); either
+        may be a (13,) array per state component (then solve_ivp integrates). The jump time
+        is located on the dense output to about 4 machine epsilons.
     progress : callable, optional
         Called now and then with the simulated time reached (s), e.g. to draw a bar.
     fast : bool, optional
@@ -403,13 +414,14 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     >>> res.termination, len(res.jumps), res.t.size, res.solver
     ('t_final', 0, 201, 'compiled DOP853 (flow.flow_arc)')
     """
-    pp, tape, solver = _flow_plan(cl, fast, method)
+    rtol, atol = _check_tol("rtol", rtol, False), _check_tol("atol", atol, True)
+    pp, tape, solver = _flow_plan(cl, fast, method,
+                                  np.ndim(rtol) == 0 and np.ndim(atol) == 0)
     x = check_initial_state(x0)
     t_final = _check_time("t_final", t_final)
     log_dt = _check_time("log_dt", log_dt)
     max_step = _check_time("max_step", max_step, allow_inf=True)
     max_jumps = _check_count("max_jumps", max_jumps, 0)
-    rtol, atol = _check_tol("rtol", rtol), _check_tol("atol", atol)
     _check_rows(t_final / log_dt, f"t_final / log_dt = {t_final:g} / {log_dt:g}")
     rule = cl.params.jump_rule if jump_rule is None else jump_rule
     if rule not in JUMP_RULES:
@@ -433,7 +445,8 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     failure: list[str] = []  # why the right-hand side could not be evaluated (divergence)
     next_report = [0.0]  # next simulated time at which to call progress
     grid = np.arange(0.0, t_final + 0.5 * log_dt, log_dt)[1:]
-    grid = grid[grid <= t_final]
+    grid = grid[grid < t_final - 1e-9 * log_dt]
+    grid = np.append(grid, t_final)  # an arc that reaches t_final logs its end state there
 
     def law_refusal(tt: float, xx: np.ndarray, hh: int) -> str:
         """Why the right-hand side is not finite at (tt, xx): the law's own message."""
@@ -485,9 +498,7 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
             located = True
             ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
             continue
-        t, x = t_final, np.array(x_ev, dtype=float)
-        if sol_t.size == 0 or sol_t[-1] < t_final:
-            ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
+        t, x = t_final, np.array(x_ev, dtype=float)  # = the last row (t_final is in t_eval)
         break
     if termination == "jump_cap":
         message = f"jump cap of {max_jumps} reached at t = {t:.6g} s"
@@ -543,8 +554,8 @@ def _scipy_arc(cl, t, x, hh, t_final, t_eval, dynamics, margin, u_dist, P, delta
     sol_y = np.asarray(sol.y, dtype=float).reshape(N_STATE, sol_t.size).T
     if sol.status == 1:
         return sol_t, sol_y, 1, sol.message, float(sol.t_events[0][0]), sol.y_events[0][0]
-    x_end = sol_y[-1] if sol_t.size else x
-    return sol_t, sol_y, sol.status, sol.message, t_final, x_end
+    # status 0: t_eval ends at t_final, so the last row is the end state
+    return sol_t, sol_y, sol.status, sol.message, t_final, sol_y[-1] if sol_t.size else x
 
 
 def _plant_stepper(plant, substeps: int):

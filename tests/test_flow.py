@@ -268,11 +268,13 @@ def test_divergence_on_the_compiled_path_is_a_result(monkeypatch):
 def test_tolerances_are_checked_and_floored():
     cl = mq.closed_loop_iosys(Hover(position=(0.0, 0.0, 1.0)))
     x0 = mq.initial_state(p=(0.0, 0.0, 1.0))
-    for bad in (float("nan"), -1.0, "1e-9"):
+    for bad in (float("nan"), -1.0, "1e-9", np.ones(3), None):
         with pytest.raises(mq.ParameterError, match="rtol"):
             mq.simulate_hybrid(cl, x0, 0.1, rtol=bad)
         with pytest.raises(mq.ParameterError, match="atol"):
             mq.simulate_hybrid(cl, x0, 0.1, atol=bad)
+    with pytest.raises(mq.ParameterError, match="atol must be finite and > 0"):
+        mq.simulate_hybrid(cl, x0, 0.1, atol=0.0)  # exact zeros in the state: no error scale
     with pytest.warns(UserWarning, match="below 100 machine epsilons"):
         res = mq.simulate_hybrid(cl, x0, 0.1, rtol=1e-20)
     assert res.completed
@@ -311,3 +313,98 @@ def test_sampled_loop_converges_to_the_continuous_one_at_first_order():
         gaps.append(np.max(np.linalg.norm(on_grid[:, :3] - cont.x[:, :3], axis=1)))
     assert gaps[0] > 0.1  # a visible hold effect on this start (0.32 m)
     assert 8.0 < gaps[0] / gaps[1] < 12.0
+
+
+def test_per_component_tolerances_run_on_solve_ivp_with_the_same_result():
+    sc = get_scenario("paper")
+    cl = mq.closed_loop_iosys(sc.trajectory, sc.params)
+    a = mq.simulate_hybrid(cl, sc.x0, 1.0, atol=np.full(13, 1e-10), rtol=np.full(13, 1e-9))
+    b = mq.simulate_hybrid(cl, sc.x0, 1.0)
+    assert a.solver == SOLVER_SCIPY_FAST and b.solver == SOLVER_COMPILED
+    assert np.max(np.abs(a.x - b.x)) <= 1e-11
+
+
+@pytest.mark.parametrize(("t_final", "log_dt"), [(0.25, 0.1), (0.3, 0.1), (0.005, 0.01),
+                                                  (0.7, 0.01)])
+@pytest.mark.parametrize("how", [{}, {"method": "RK45"}, {"fast": False}],
+                         ids=["compiled", "solve_ivp-fast", "python-control"])
+def test_the_last_row_is_the_state_at_t_final(t_final, log_dt, how):
+    """Whatever t_final / log_dt, the run ends with a row at t_final holding the state there
+    (checked against an independent tight integration of the same right-hand side)."""
+    cl, x0, _, h, pp, _ = _paper_model()
+    dynamics, _ = _fast_dynamics(cl, pp, cl.params.delta, "paper")
+    res = mq.simulate_hybrid(cl, x0, t_final, log_dt=log_dt, **how)
+    ref = solve_ivp(lambda t, x: dynamics(t, x, h), (0.0, t_final), x0, method="DOP853",
+                    rtol=1e-12, atol=1e-13)
+    assert res.t[-1] == t_final and res.completed
+    assert np.all(np.diff(res.t) > 0)
+    tol = 1e-6 if how.get("method") == "RK45" else 1e-8
+    assert np.max(np.abs(res.x[-1] - ref.y[:, -1])) <= tol
+
+
+class _Sqrt(Trajectory):
+    """p_z = 1 + 0.1 sqrt(t): complex for t < 0 in Python, NaN in the replay (never used)."""
+
+    name = "sqrt"
+
+    def _fill(self, t, out, cos, sin):
+        out[..., _PZ] = 1.0 + 0.1 * t ** 0.5
+        out[..., _QR] = 1.0
+
+
+class _Pole(Trajectory):
+    """p_z = 1 + 0.01 / (t - 1): raises ZeroDivisionError in sample(1.0)."""
+
+    name = "pole"
+    check_horizon = 0.5
+    grid_points = 11
+
+    def _fill(self, t, out, cos, sin):
+        out[..., _PZ] = 1.0 + 0.01 / (t - 1.0)
+        out[..., _QR] = 1.0
+
+
+class _CatchesTheTracer(Trajectory):
+    """A _fill that swallows the tracer's refusal and goes on with a fallback."""
+
+    name = "catches"
+
+    def _fill(self, t, out, cos, sin):
+        try:
+            z = 1.0 + 1e-3 * min(t, 400.0)
+        except Exception:  # noqa: BLE001 - the point of this trajectory
+            z = 1.0 + 1e-3 * t
+        out[..., _PZ] = z
+        out[..., _QR] = 1.0
+
+
+def test_references_the_check_cannot_evaluate_fall_back_instead_of_crashing():
+    tape, _ = record_tape(_Sqrt())
+    assert tape is not None  # checked at t >= 0 only, where it is defined
+    x0 = mq.initial_state(p=(0.0, 0.0, 1.0))
+    res = mq.simulate_hybrid(mq.closed_loop_iosys(_Sqrt()), x0, 0.5)
+    assert res.solver == SOLVER_COMPILED and res.completed
+    tape, why = record_tape(_Pole())
+    assert tape is None and "sample(1) raised ZeroDivisionError" in why
+    res = mq.simulate_hybrid(mq.closed_loop_iosys(_Pole()), x0, 0.5)
+    assert res.solver == SOLVER_SCIPY_FAST and res.completed
+    tape, why = record_tape(_CatchesTheTracer())
+    assert tape is None and "comparison" in why
+
+
+def test_flow_arc_checks_its_arguments_and_counts_a_failed_start():
+    _, x0, _, _, _, model = _paper_model()
+    te = np.array([0.1, 0.2])
+    for kw, match in (({"t_bound": 0.0}, "t0 < t_bound"),
+                      ({"t_eval": np.array([0.2, 0.1])}, "increasing"),
+                      ({"t_eval": np.array([0.1, 2.0])}, "increasing"),
+                      ({"atol": 0.0}, "atol > 0"),
+                      ({"steps_per_call": 0}, "steps_per_call")):
+        args = {"model": model, "t0": 0.0, "x0": x0, "t_bound": 1.0, "t_eval": te,
+                "rtol": 1e-9, "atol": 1e-10, **kw}
+        with pytest.raises(mq.ParameterError, match=match):
+            flow_arc(**args)
+    bad = x0.copy()
+    bad[0] = np.nan
+    arc = flow_arc(model, 0.0, bad, 1.0, te, 1e-9, 1e-10)
+    assert arc.status == "failed" and arc.t_end == 0.0 and arc.nsteps == 0 and arc.t.size == 0

@@ -297,13 +297,16 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
     if backend == "local" and continuous:  # a thread per core: the compiled flow drops the GIL
         from concurrent.futures import ThreadPoolExecutor, as_completed
 
-        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1)
+        try:
             futs = {pool.submit(run_chunk, scenario, c, X0[s], keys[s], tf, dt, substeps,
                                 log_every, simulator): (c, s) for c, s in tasks}
             for fut in as_completed(futs):
                 c, s = futs[fut]
                 results[c, s.start] = fut.result()
                 tick(s)
+        finally:  # on an error or Ctrl-C, queued chunks are dropped (running ones finish)
+            pool.shutdown(wait=True, cancel_futures=True)
     elif backend == "local":
         for c, s in tasks:
             results[c, s.start] = run_chunk(scenario, c, X0[s], keys[s], tf, dt, substeps,
