@@ -315,7 +315,7 @@ def _check_tol(name: str, value, positive: bool):
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a real number or a ({N_STATE},) array, "
                              f"got {value!r}") from None
-    if isinstance(value, (bool, str, bytes)) or arr.shape not in ((), (N_STATE,)):
+    if isinstance(value, (bool, np.bool_, str, bytes)) or arr.shape not in ((), (N_STATE,)):
         raise ParameterError(f"{name} must be a real number or a ({N_STATE},) array, "
                              f"got {value!r}")
     bad = ~np.isfinite(arr) | ((arr <= 0.0) if positive else (arr < 0.0))
@@ -496,7 +496,8 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
         if status == 1:  # jump set reached
             t, x = float(t_ev), np.array(x_ev, dtype=float)
             located = True
-            ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
+            if not (sol_t.size and sol_t[-1] == t):  # the root is not already a logged row
+                ts.append(t), js.append(j), xs.append(x.copy()), hs.append(h)
             continue
         t, x = t_final, np.array(x_ev, dtype=float)  # = the last row (t_final is in t_eval)
         break

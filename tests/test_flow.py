@@ -408,3 +408,19 @@ def test_flow_arc_checks_its_arguments_and_counts_a_failed_start():
     bad[0] = np.nan
     arc = flow_arc(model, 0.0, bad, 1.0, te, 1e-9, 1e-10)
     assert arc.status == "failed" and arc.t_end == 0.0 and arc.nsteps == 0 and arc.t.size == 0
+
+
+@pytest.mark.parametrize("t_final", [0.3, 0.015845026042632028])
+def test_no_row_is_logged_twice(t_final):
+    """Every (t, j) row appears once, also when the jump lands exactly on t_final (the
+    second value puts the located jump there on this machine)."""
+    a = math.radians(120.0)
+    x0 = mq.initial_state(p=(0.0, 0.0, 1.0), q=(math.cos(a / 2), math.sin(a / 2), 0.0, 0.0),
+                          w=(100.0, 0.0, 0.0))
+    cl = mq.closed_loop_iosys(Hover(position=(0.0, 0.0, 1.0)))
+    for how in ({}, {"fast": False}):
+        res = mq.simulate_hybrid(cl, x0, t_final, **how)
+        rows = list(zip(res.t.tolist(), res.j.tolist()))
+        assert len(rows) == len(set(rows)) and res.t[-1] == t_final
+        if t_final == 0.3:  # well after the jump (t = 0.0158 s)
+            assert res.jumps
