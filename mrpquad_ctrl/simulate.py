@@ -3,11 +3,13 @@
 Both run a :class:`~mrpquad_ctrl.iosys.ClosedLoop` -- the python-control interconnection of
 plant, controller and reference -- and own the hybrid memory (the controller's ``mrp_set``).
 
-* :func:`simulate_hybrid`: flows integrated by ``scipy.integrate.solve_ivp`` on the
-  interconnection's own right-hand side ``sys.dynamics`` (not a second model); the jump set of
-  the chosen rule is an event located by scipy's root finder; the jump flips the MRP set;
-  the log is a hybrid arc in (t, j); a jump cap guards against Zeno behaviour. Jumps have
-  priority over flows on the boundary, as in the HyEQ convention.
+* :func:`simulate_hybrid`: flows integrated by DOP853 -- for the rigid-body plant in one
+  compiled function (:mod:`mrpquad_ctrl.flow`: the kernels of ``sys.dynamics``, solve_ivp's
+  step control), otherwise by ``scipy.integrate.solve_ivp`` on the interconnection's own
+  right-hand side ``sys.dynamics`` (not a second model); the jump set of the chosen rule is
+  an event located on the dense output; the jump flips the MRP set; the log is a hybrid arc
+  in (t, j); a jump cap guards against Zeno behaviour. Jumps have priority over flows on the
+  boundary, as in the HyEQ convention.
 * :func:`simulate_sampled`: the controller block evaluated at a fixed rate (default 0.01 s,
   Section VI) with its output held (zero-order hold); the plant integrated between samples
   by the plant's fixed-step RK4 (:func:`mrpquad_models.rk4_step`, the same right-hand side
