@@ -45,7 +45,7 @@ from numba import njit
 from mrpquad_models.quadrotor import _output_kernel, _rhs_into
 
 from .errors import ParameterError
-from .hybrid import jump_margin_kernel
+from .hybrid import jump_margin_kernel, jump_margin_of_law
 from .law import N_LAW_OUT, law_kernel
 from .reference_tape import ReferenceTape, eval_tape
 from .signals import N_REF
@@ -131,6 +131,14 @@ def _margin(model, t, y, r, v, a, b):  # pragma: no cover - jit
     ops, consts, cols, P, _m, _J, _J_inv, _g, _k, h, delta, paper = model
     eval_tape(ops, consts, cols, t, v, r)
     return jump_margin_kernel(_output_kernel(y), r, h, P, delta, paper, a, b)
+
+
+@njit(cache=True, error_model="numpy")
+def _margin_of_stage(model, y, r, law_out, b):  # pragma: no cover - jit
+    """:func:`_margin` at the point of the last right-hand-side evaluation, whose reference
+    ``r`` and law output ``law_out`` are reused (the law is not evaluated there again)."""
+    _ops, _c, _cols, P, _m, _J, _J_inv, _g, _k, h, delta, paper = model
+    return jump_margin_of_law(law_out, _output_kernel(y), r, h, P, delta, paper, b)
 
 
 @njit(cache=True)
@@ -297,7 +305,10 @@ def _steps(model, tab, t_bound, rtol, atol, max_step, t_eval, y_eval, st, y, f, 
         st[_T], st[_H] = t_new, h_abs
         st[_NSTEP] += 1.0
         g_old = st[_G]
-        g_new = _margin(model, t_new, y, r, v, law_out, b)
+        if t + h == t_new:  # the last stage was (t_new, y): r and law_out are the margin's
+            g_new = _margin_of_stage(model, y, r, law_out, b)
+        else:
+            g_new = _margin(model, t_new, y, r, v, law_out, b)
         st[_G] = g_new
         event = g_old <= 0.0 and g_new >= 0.0  # scipy's find_active_events, direction +1
         t_end = t_new

@@ -159,6 +159,13 @@ def jump_margin_kernel(y, r, h, P, delta, paper, a, b):
     ``"v2_decrease"``; ``a``, ``b``: scratch law outputs). NaN where a law output is not
     finite."""
     law_kernel(y, r, h, P, a)
+    return jump_margin_of_law(a, y, r, h, P, delta, paper, b)
+
+
+@njit(cache=True, error_model="numpy")
+def jump_margin_of_law(a, y, r, h, P, delta, paper, b):
+    """:func:`jump_margin_kernel` when ``a = law_kernel(y, r, h, P)`` is already evaluated
+    (the law in the other set, into ``b``, only for ``"v2_decrease"`` inside the jump set)."""
     if not _finite(a):
         return np.nan
     t0, t1, t2 = a[_THI], a[_THI + 1], a[_THI + 2]
