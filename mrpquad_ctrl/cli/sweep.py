@@ -58,11 +58,6 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler=None,
         raise CLIError("--out DIR is required")
     names = controller_names(args.controllers)
     sc = load_scenario(args.scenario)
-    if args.simulator == "continuous":
-        from ..campaigns.campaign import check_continuous
-
-        for c in names:
-            check_continuous(sc, c)
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     tf = (None if args.t_final is None
