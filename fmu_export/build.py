@@ -96,7 +96,10 @@ provide:
    Checker or OMSimulator), the Python runtime library libpython{info["python"].rsplit(".", 1)[0]}
    (.so / .dll) must be loadable by the FMU's binary (e.g. LD_PRELOAD it on Linux) and
    PYTHONPATH / PYTHONHOME must point at the interpreter's packages. Without it the binary
-   fails to load (undefined Python symbols).
+   fails to load (undefined Python symbols). With an editable install of mrpquad
+   (pip install -e), site-packages holds only a .pth hook that a PYTHONPATH entry does not
+   run: PYTHONPATH must then also name the source tree (the folder that holds
+   mrpquad_ctrl/, models/ and fmu_export/).{_editable_note(info)}
 3. Time at the first instantiation: the law's numba kernels compile once per machine
    (about 5 s with an empty numba cache); later instantiations take about 0.6 s, most of
    it importing numpy and numba. The cache goes where mrpquad caches, or into the
@@ -105,6 +108,25 @@ provide:
 For a host without Python use the native controller FMU instead
 (`mrpquad fmu build --native`): plain C, no external dependencies beyond libc and libm.
 """
+
+
+def _editable_note(info: dict) -> str:
+    """The source tree of an editable install recorded in ``info`` (``source_tree``), as a
+    sentence for :func:`external_dependencies`; "" for a regular install."""
+    tree = info.get("source_tree")
+    if not tree:
+        return ""
+    return f"\n   This FMU was built from an editable install whose source tree is {tree}."
+
+
+def _source_tree(package_dir: Path) -> str | None:
+    """The folder above ``package_dir`` when it is not in a site-packages directory (an
+    editable install or a plain checkout on sys.path), else None."""
+    import site
+
+    sites = [Path(p).resolve() for p in site.getsitepackages() + [site.getusersitepackages()]]
+    root = package_dir.resolve().parent
+    return None if any(root == s or s in root.parents for s in sites) else str(root)
 
 
 def install_guard(fmu: Path, cc: str | None = None) -> str:
@@ -220,6 +242,7 @@ def build_controller_fmu(out_dir: str | Path = ".", filename: str | None = None)
         "slave_module": module,
         "law_fingerprint": law_fingerprint(),
         "law_package": str(Path(mrpquad_ctrl.__file__).parent),
+        "source_tree": _source_tree(Path(mrpquad_ctrl.__file__).parent),
         "mrpquad_version": getattr(mrpquad_ctrl, "__version__", "unknown"),
         "pythonfmu_version": pfmu_version,
         "python": sys.version.split()[0],

@@ -276,7 +276,18 @@ def _guard_pythonfmu_exit(resources: Path) -> str:
 
 
 def law_fingerprint(package_dir: Path | None = None) -> str:
-    """sha256 of :data:`LAW_SOURCES` of the ``mrpquad_ctrl`` package (the installed one)."""
+    """sha256 of :data:`LAW_SOURCES` of the ``mrpquad_ctrl`` package (the installed one).
+
+    Parameters
+    ----------
+    package_dir : Path, optional
+        The ``mrpquad_ctrl`` folder (default: the installed one).
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     if package_dir is None:
         spec = importlib.util.find_spec("mrpquad_ctrl")
         package_dir = Path(spec.origin).parent
@@ -304,6 +315,9 @@ class _ValueView:
     def __getitem__(self, name: str):
         return self._val[VR[name]]
 
+    def __contains__(self, name: str) -> bool:
+        return name in VR
+
 
 # set permissions: 0 free (input), 1 tunable parameter, 2 fixed parameter, 3 not settable
 _PERM = [0 if v.causality == "input" else 1 if v.variability == "tunable"
@@ -328,6 +342,9 @@ def _unknown_vrs(call: str, vrs) -> str:
 _MODES = ("instantiated", "init", "step", "terminated", "not initialized (invalid parameters)",
           "not initialized (initialization failed)")
 _STATE_KEYS = frozenset(("val", "mode", "memory", "start_time"))
+#: Optional key of a state: the last communication point (end of the last step; None
+#: before the first), so that a restored state steps on from where it was saved.
+_STATE_TIME = "time"
 
 
 def _checked_state(state) -> tuple:
@@ -336,21 +353,22 @@ def _checked_state(state) -> tuple:
     Returns
     -------
     tuple
-        ``(val, mode, memory, start_time)`` ready to commit: a fresh value list with Reals as
-        float, the mode, a :class:`mrpquad_ctrl.hybrid.HybridMemory` and the start time.
+        ``(val, mode, memory, start_time, time)`` ready to commit: a fresh value list with
+        Reals as float, the mode, a :class:`mrpquad_ctrl.hybrid.HybridMemory`, the start
+        time and the last communication point (``None`` if not recorded).
 
     Raises
     ------
     ValueError
         Naming the first problem: not a dict with exactly the keys ``val, mode, memory,
-        start_time``; ``val`` not a list of one number per variable (an Integer an int, a Real
+        start_time`` (and optionally ``time``, a finite number or null); ``val`` not a list of one number per variable (an Integer an int, a Real
         an int or float, never a bool); an unknown mode; a memory that
         ``HybridMemory.from_dict`` refuses (``StateError``); a start time that is not a
         finite number.
     """
     from mrpquad_ctrl.hybrid import HybridMemory
 
-    if not isinstance(state, dict) or set(state) != _STATE_KEYS:
+    if not isinstance(state, dict) or set(state) - {_STATE_TIME} != _STATE_KEYS:
         keys = sorted(map(str, state)) if isinstance(state, dict) else type(state).__name__
         raise ValueError(f"expected a dict with the keys {sorted(_STATE_KEYS)}, got {keys}")
     raw = state["val"]
@@ -373,7 +391,11 @@ def _checked_state(state) -> tuple:
     t0 = state["start_time"]
     if isinstance(t0, bool) or not isinstance(t0, (int, float)) or not math.isfinite(t0):
         raise ValueError(f"'start_time' must be a finite number, got {t0!r}")
-    return val, mode, memory, float(t0)
+    te = state.get(_STATE_TIME)
+    if te is not None and (isinstance(te, bool) or not isinstance(te, (int, float))
+                           or not math.isfinite(te) or te < t0):
+        raise ValueError(f"'time' must be null or a finite number >= start_time, got {te!r}")
+    return val, mode, memory, float(t0), None if te is None else float(te)
 
 
 class _RefusedState:
@@ -395,7 +417,21 @@ class _RefusedState:
 def model_description(model_name: str = MODEL_NAME, guid: str | None = None,
                       options: dict | None = None) -> Element:
     """The complete ``modelDescription.xml`` (:func:`mrpquad_ctrl.fmi.fmi2_model_description`
-    with pythonfmu's log categories and capability flags)."""
+    with pythonfmu's log categories and capability flags).
+
+    Parameters
+    ----------
+    model_name : str
+        The model name.
+    guid : str, optional
+        The GUID (braces included).
+    options : dict, optional
+        pythonfmu capability flags to set.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+    """
     from pythonfmu._version import __version__ as pfmu_version
 
     cs = {"needsExecutionTool": "true", "canNotUseMemoryManagementFunctions": "true"}
@@ -478,7 +514,17 @@ class _DirectLogger:
 
 
 class MRPQuadController(Fmi2Slave):
-    """FMI 2.0 Co-Simulation slave running :class:`mrpquad_ctrl.hybrid.HybridController`."""
+    """FMI 2.0 Co-Simulation slave running :class:`mrpquad_ctrl.hybrid.HybridController`.
+
+    The methods below are pythonfmu's ``Fmi2Slave`` entry points (one per FMI 2.0 function);
+    pythonfmu calls them, a user does not.
+
+    Parameters
+    ----------
+    **kwargs
+        pythonfmu's instantiation arguments (``instance_name``, ``resources``, ``logger``
+        ...), passed to ``Fmi2Slave``.
+    """
 
     author = "mrpquad"
     description = "MRP hybrid backstepping quadrotor controller"
@@ -515,6 +561,7 @@ class MRPQuadController(Fmi2Slave):
         self._val: list = [v.start if v.start is not None else (0.0 if v.type == "Real" else 0)
                            for v in VARIABLES]
         self._mode = "instantiated"
+        self._t_end: float | None = None  # last communication point (end of the last step)
         self._prm = None  # ControllerParams in force
         self._dirty = True  # tunable parameters changed since the last validation
         self._traj = None  # internal reference (None: external)
@@ -548,6 +595,17 @@ class MRPQuadController(Fmi2Slave):
                                nested=False)
 
     def to_xml(self, model_options: dict | None = None) -> Element:
+        """The model description (:func:`model_description`), units and structure included.
+
+        Parameters
+        ----------
+        model_options : dict, optional
+            pythonfmu's capability flags.
+
+        Returns
+        -------
+        xml.etree.ElementTree.Element
+        """
         return model_description(self.modelName, f"{{{self.guid}}}", model_options)
 
     def _check_build_info(self) -> None:
@@ -573,7 +631,19 @@ class MRPQuadController(Fmi2Slave):
     def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None,
             debug=None) -> None:
         """pythonfmu's ``log``; a discard / error / fatal message also reaches a host that
-        turned debug logging off (module docs, "Error messages and loggingOn")."""
+        turned debug logging off (module docs, "Error messages and loggingOn").
+
+        Parameters
+        ----------
+        msg : str
+            The message.
+        status : Fmi2Status
+            Its FMI status.
+        category : str, optional
+            Log category (default from the status).
+        debug : bool, optional
+            Whether it is a debug message (pythonfmu's meaning).
+        """
         super().log(msg, status, category)
         if status < Fmi2Status.discard or self._direct.debug_logging():
             return
@@ -661,6 +731,15 @@ class MRPQuadController(Fmi2Slave):
         return self._fail(TypeError, f"variable {VARIABLES[vr].name!r} is not of type {typ}")
 
     def set_real(self, vrs, values):
+        """``fmi2SetReal``: set inputs and parameters (refused outside their causality).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+        values : sequence
+            Values, one per reference.
+        """
         val = self._val
         try:
             self._check_vrs(vrs)
@@ -678,6 +757,15 @@ class MRPQuadController(Fmi2Slave):
             self._preview_stale = True
 
     def set_integer(self, vrs, values):
+        """``fmi2SetInteger``: set the integer parameters (code tables).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+        values : sequence
+            Values, one per reference.
+        """
         try:
             self._check_vrs(vrs)
             for vr, value in zip(vrs, values):
@@ -693,6 +781,17 @@ class MRPQuadController(Fmi2Slave):
             self._preview()
 
     def get_real(self, vrs):
+        """``fmi2GetReal``.
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list of float
+        """
         try:
             self._check_vrs(vrs)
             self._maybe_preview()
@@ -708,6 +807,17 @@ class MRPQuadController(Fmi2Slave):
         return out
 
     def get_integer(self, vrs):
+        """``fmi2GetInteger``.
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list of int
+        """
         try:
             self._check_vrs(vrs)
             self._maybe_preview()
@@ -734,20 +844,60 @@ class MRPQuadController(Fmi2Slave):
         return self._fail(TypeError, msg)
 
     def get_boolean(self, vrs):
+        """``fmi2GetBoolean``: the FMU has no Boolean variables (refused).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list
+        """
         if vrs:
             raise self._refuse_type("fmi2GetBoolean", "Boolean", vrs)
         return []
 
     def set_boolean(self, vrs, values):
+        """``fmi2SetBoolean``: refused (no Boolean variables).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+        values : sequence
+            Values, one per reference.
+        """
         if vrs:
             raise self._refuse_type("fmi2SetBoolean", "Boolean", vrs)
 
     def get_string(self, vrs):
+        """``fmi2GetString``: the FMU has no String variables (refused).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+
+        Returns
+        -------
+        list
+        """
         if vrs:
             raise self._refuse_type("fmi2GetString", "String", vrs)
         return []
 
     def set_string(self, vrs, values):
+        """``fmi2SetString``: refused (no String variables).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references.
+        values : sequence
+            Values, one per reference.
+        """
         if vrs:
             raise self._refuse_type("fmi2SetString", "String", vrs)
 
@@ -798,10 +948,25 @@ class MRPQuadController(Fmi2Slave):
 
     # ---- FMI life cycle ----------------------------------------------------------------
     def enter_initialization_mode(self):
+        """``fmi2EnterInitializationMode``."""
         self._mode = "init"
         self._preview_stale = True
 
     def exit_initialization_mode(self):
+        """``fmi2ExitInitializationMode``: validate the parameters and build the controller.
+
+        Returns
+        -------
+        bool
+            False when a parameter is invalid (logged, naming it).
+        """
+        if self._mode != "init":  # e.g. a second fmi2ExitInitializationMode
+            self.log(f"{self.instance_name}: fmi2ExitInitializationMode refused: the instance "
+                     f"is {self._mode}, not in initialization mode (call "
+                     f"fmi2EnterInitializationMode first; initialization ends once)",
+                     Fmi2Status.error)
+            self._pin_before_raise()
+            raise RuntimeError("fmi2ExitInitializationMode outside initialization mode")
         try:
             h0 = self._val[VR["mrp_set_start"]]
             if h0 not in (-1, 0, 1):
@@ -849,7 +1014,19 @@ class MRPQuadController(Fmi2Slave):
         self._write_outputs(u.law.flat, u.mrp_set, self._ctrl.n_jumps)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """``fmi2SetupExperiment``.
+
+        Parameters
+        ----------
+        start_time : float
+            Start time (s).
+        stop_time : float, optional
+            Stop time (s).
+        tolerance : float, optional
+            Not used.
+        """
         self._start_time = float(start_time)
+        self._t_end = None
 
     def _write_outputs(self, flat, h: int, n_jumps: int) -> None:
         val = self._val
@@ -863,6 +1040,20 @@ class MRPQuadController(Fmi2Slave):
         val[_VR_NJ] = n_jumps
 
     def do_step(self, current_time, step_size):
+        """``fmi2DoStep``: one controller sample, ``T, tau`` held over the step.
+
+        Parameters
+        ----------
+        current_time : float
+            Communication point (s).
+        step_size : float
+            Step (s).
+
+        Returns
+        -------
+        bool
+            False when the step is discarded (logged).
+        """
         if self._mode != "step":
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s discarded: the "
                      f"instance is {self._mode} (fmi2ExitInitializationMode must succeed "
@@ -873,8 +1064,18 @@ class MRPQuadController(Fmi2Slave):
                      f"a finite number > 0 at a finite time, got t = {current_time!r}, "
                      f"h = {step_size!r}", Fmi2Status.error)
             return False
+        last = self._t_end
+        if last is not None and current_time < last - 1e-9 * max(1.0, abs(last)):
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.9g} s refused: a step "
+                     f"must start at the last communication point t = {last:.9g} s (time "
+                     f"cannot go backwards; restore an FMU state to repeat a step)",
+                     Fmi2Status.error)
+            return False
         try:
-            return self._step(current_time)
+            done = self._step(current_time)
+            if done:
+                self._t_end = float(current_time) + float(step_size)
+            return done
         except Exception as exc:
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "
                      f"{type(exc).__name__}: {exc}", Fmi2Status.fatal)
@@ -898,6 +1099,7 @@ class MRPQuadController(Fmi2Slave):
         return True
 
     def terminate(self):
+        """``fmi2Terminate``."""
         self._mode = "terminated"
 
     # ---- FMU state ---------------------------------------------------------------------
@@ -907,6 +1109,7 @@ class MRPQuadController(Fmi2Slave):
             "mode": self._mode,
             "memory": self._memory.to_dict(),
             "start_time": getattr(self, "_start_time", 0.0),
+            _STATE_TIME: self._t_end,
         }
 
     def _set_fmu_state(self, state):
@@ -925,9 +1128,11 @@ class MRPQuadController(Fmi2Slave):
             self._escaping(exc, "fmi2SetFMUstate")
             raise
 
-    def _restore(self, val: list, mode: str, memory, start_time: float) -> None:
+    def _restore(self, val: list, mode: str, memory, start_time: float,
+                 t_end: float | None = None) -> None:
         """Commit a state validated by :func:`_checked_state`."""
         self._val, self._mode, self._memory, self._start_time = val, mode, memory, start_time
+        self._t_end = t_end
         self._dirty = True
         self._preview_stale = True
         if self._mode == "step":

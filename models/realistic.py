@@ -799,6 +799,17 @@ class NoiseSchedule:
     ``sensor_noise(k dt, seed, params)``; the grid is extended on demand (same values, see
     :func:`sensor_noise`). With ``dt`` equal to the controller's sample period, the sample at
     ``t_k = k dt`` sees row k.
+
+    Parameters
+    ----------
+    seed : int
+        The noise's seed.
+    dt : float
+        Grid spacing (s).
+    params : NoiseParams, optional
+        Noise levels.
+    horizon : float
+        Initial length of the grid (s); extended on demand.
     """
 
     def __init__(self, seed: int, dt: float = 0.01, params: NoiseParams | None = None,
@@ -814,7 +825,17 @@ class NoiseSchedule:
         self._rows = sensor_noise(grid, self.seed, self.params).rows
 
     def at(self, t: float) -> np.ndarray:
-        """Noise inputs (12) in force at time ``t`` (s); zeros for ``t < 0``."""
+        """Noise inputs (12) in force at time ``t`` (s); zeros for ``t < 0``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        (12,) ndarray
+        """
         k = math.floor(t / self.dt + 1e-9)
         if k < 0:
             return np.zeros(12)
@@ -830,6 +851,15 @@ class NoiseSchedule:
 
 class RealisticPlant(ct.NonlinearIOSystem):
     """python-control system of the realistic plant (built by :func:`realistic_iosys`).
+
+    Parameters
+    ----------
+    updfcn, outfcn : callable
+        Update and output functions, as for ``control.NonlinearIOSystem``.
+    params : dict, optional
+        python-control parameters.
+    **kwargs
+        Passed to ``control.NonlinearIOSystem`` (signal names, system name).
 
     Attributes
     ----------
@@ -847,6 +877,11 @@ class RealisticPlant(ct.NonlinearIOSystem):
 
     def sampled_stepper(self, substeps: int):
         """Compiled stepper for sampled-data loops.
+
+        Parameters
+        ----------
+        substeps : int
+            RK4 steps per call.
 
         Returns
         -------

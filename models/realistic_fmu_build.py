@@ -49,6 +49,10 @@ __all__ = [
 #: Directory of the realistic plant's C model and config.
 REALISTIC_FMU_DIR = Path(__file__).resolve().parent / "realistic_fmu"
 #: Translation units, in build order.
+#: Declared range |u| <= bound of the inputs T, tau[1..3] (N, N m) and wind[1..3] (m/s): as
+#: INPUT_MAX_ABS in realistic_fmu/config.h (a test checks that the two agree).
+INPUT_MAX_ABS = (1e6, 1e6, 1e6, 1e6, 1e3, 1e3, 1e3)
+
 SOURCE_FILES = ("quadrotor_model.c", "realistic_model.c", "fmi2_glue.c")
 _FILES = {"quadrotor_model.c": PLANT_FMU_DIR, "quadrotor_model.h": PLANT_FMU_DIR,
           "fmi2_glue.c": PLANT_FMU_DIR, "realistic_model.c": REALISTIC_FMU_DIR,
@@ -62,10 +66,10 @@ def _variables() -> list[dict]:
     V: list[dict] = []
 
     def add(name, vr, causality, variability, desc, unit="", start=None, initial=None,
-            vtype="Real"):
+            vtype="Real", bound=None):
         V.append({"name": name, "vr": vr, "causality": causality, "variability": variability,
                   "description": desc, "unit": unit, "start": start, "initial": initial,
-                  "type": vtype})
+                  "type": vtype, "bound": bound})
 
     blocks = [("p", 3, "m", "Position (inertial, z up)", "output"),
               ("v", 3, "m/s", "Velocity (inertial)", "output"),
@@ -88,8 +92,10 @@ def _variables() -> list[dict]:
     inputs += [(f"wind[{i + 1}]", "m/s", f"Wind velocity, inertial {axes[i]}", 0.0)
                for i in range(3)]
     for k, (name, unit, desc, start) in enumerate(inputs):
+        # declared range |u| <= INPUT_MAX_ABS of realistic_fmu/config.h (fmi2SetReal refuses
+        # a finite value outside it)
         add(name, 38 + k, "input", "continuous", desc + ", held over each communication step",
-            unit, start=start)
+            unit, start=start, bound=INPUT_MAX_ABS[k])
     J = p.J
     params = [("m", "kg", "Mass (> 0)", p.mass)]
     params += [(n, "kg.m2", f"Inertia entry {n}; J symmetric positive definite", J[a, b])
@@ -184,6 +190,8 @@ def render_realistic_model_description(name: str = "RealisticPlant") -> str:
             inner += f' start="{_fmt(v["start"])}"'
         if v["type"] == "Integer":
             inner += ' min="1"'
+        if v.get("bound") is not None:
+            inner += f' min="{_fmt(-v["bound"])}" max="{_fmt(v["bound"])}"'
         lines.append(f'    <ScalarVariable {attrs}><{v["type"]}{inner}/></ScalarVariable>')
     lines.append('  </ModelVariables>')
 

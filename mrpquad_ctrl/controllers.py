@@ -53,13 +53,28 @@ class MemorylessMRPController(HybridController):
         super().__init__(params, mrp_set=None)
 
     def update(self, t: float, x, r) -> HybridUpdate:
-        """As :meth:`HybridController.update` with the memory's set forgotten first."""
+        """As :meth:`HybridController.update` with the memory's set forgotten first.
+
+        Parameters
+        ----------
+        t : float
+            Sample time (s).
+        x : (13,) array_like
+            Measured state.
+        r : (25,) array_like
+            Reference sample.
+
+        Returns
+        -------
+        HybridUpdate
+        """
         mem = self.memory
-        self.memory = replace(mem, mrp_set=0)  # "not chosen": the update takes the shortest
+        # _memory, not the memory setter: the setter also forgets the previous sample time
+        self._memory = replace(mem, mrp_set=0)  # "not chosen": the update takes the shortest
         try:
             u = super().update(t, x, r)
         except StateError:
-            self.memory = mem
+            self._memory = mem
             raise
         if not mem.mrp_set or u.mrp_set == mem.mrp_set:
             return u
@@ -70,7 +85,7 @@ class MemorylessMRPController(HybridController):
         xl[STATE_SLICE["q"]], rl[REF_SLICE["qr"]] = new.q_prev, new.qr_prev
         chk = check_jump(xl, rl, mem.mrp_set, self.params.as_array(), self.params.delta,
                          "paper", located=True)._replace(jump=True)
-        self.memory = replace(new, n_jumps=mem.n_jumps + 1)
+        self._memory = replace(new, n_jumps=mem.n_jumps + 1)
         return u._replace(jumped=True, jump=chk)
 
 
@@ -96,7 +111,7 @@ def make_controller(name: str, /, params: ControllerParams | None = None, **kw):
 
     Returns
     -------
-    HybridController or KernelController
+    HybridController or BaselineController
     """
     _check_name(name)
     prm = params or ControllerParams()
@@ -123,6 +138,19 @@ def make_controller_iosys(name: str, /, params: ControllerParams | None = None,
     with ``mrp_set = 0``, the others +1 by default); the baselines their own builders. A
     hybrid memory is the block's ``mrp_set`` parameter, owned by the caller. ``**kw`` goes
     to the builder (``name``, ``diagnostics``, ``mrp_set``, ``gains``).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CONTROLLER_NAMES`.
+    params : ControllerParams, optional
+        Gains and model (the paper's by default).
+    **kw
+        Passed to the builder (``name``, ``diagnostics``, ``mrp_set``, ``gains``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
     """
     _check_name(name)
     prm = params or ControllerParams()

@@ -21,6 +21,7 @@ __all__ = [
     "MissingDependency",
     "OutputError",
     "ParameterError",
+    "ParameterTypeError",
     "ScenarioError",
     "StateError",
     "TrimError",
@@ -34,6 +35,11 @@ class MRPQuadError(ValueError):
 
 class ParameterError(MRPQuadError):
     """A gain, saturation level or physical parameter is outside the paper's bounds."""
+
+
+class ParameterTypeError(ParameterError, TypeError):
+    """An argument of the wrong type (the message names the expected one); both a
+    :class:`ParameterError` and a ``TypeError``."""
 
 
 class StateError(MRPQuadError):

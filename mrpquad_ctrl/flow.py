@@ -46,7 +46,7 @@ from mrpquad_models.quadrotor import _output_kernel, _rhs_into
 
 from .errors import ParameterError
 from .hybrid import jump_margin_kernel, jump_margin_of_law
-from .law import N_LAW_OUT, law_kernel
+from .law import N_LAW_OUT, N_Z, law_kernel
 from .reference_tape import ReferenceTape, eval_tape
 from .signals import N_REF
 
@@ -62,6 +62,10 @@ _EPS = float(np.finfo(float).eps)
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 #: DOP853 error estimator order 7: error ~ h^8, exponent -1/8 of the step-size update.
 _ERR_EXP = -1.0 / 8.0
+#: Integral-action states of the compiled flow: none (zeros). A law with integral action
+#: (``ControllerParams.has_integral``) flows through the python-control path, whose
+#: controller block carries them as states (:func:`mrpquad_ctrl.controller_iosys`).
+_Z0 = np.zeros(N_Z)
 
 
 @njit(cache=True, error_model="numpy")
@@ -74,7 +78,7 @@ def closed_loop_rhs(x, r, h, P, m, J, J_inv, g, k_norm, law_out, dx):  # pragma:
     for v in x:
         if not np.isfinite(v):
             return False
-    law_kernel(_output_kernel(x), r, h, P, law_out)
+    law_kernel(_output_kernel(x), r, _Z0, h, P, law_out)
     for v in law_out:
         if not np.isfinite(v):
             return False
@@ -130,7 +134,7 @@ def _margin(model, t, y, r, v, a, b):  # pragma: no cover - jit
     """Jump margin at (t, y) (>= 0 in the jump set, NaN where the law fails)."""
     ops, consts, cols, P, _m, _J, _J_inv, _g, _k, h, delta, paper = model
     eval_tape(ops, consts, cols, t, v, r)
-    return jump_margin_kernel(_output_kernel(y), r, h, P, delta, paper, a, b)
+    return jump_margin_kernel(_output_kernel(y), r, _Z0, h, P, delta, paper, a, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -138,7 +142,7 @@ def _margin_of_stage(model, y, r, law_out, b):  # pragma: no cover - jit
     """:func:`_margin` at the point of the last right-hand-side evaluation, whose reference
     ``r`` and law output ``law_out`` are reused (the law is not evaluated there again)."""
     _ops, _c, _cols, P, _m, _J, _J_inv, _g, _k, h, delta, paper = model
-    return jump_margin_of_law(law_out, _output_kernel(y), r, h, P, delta, paper, b)
+    return jump_margin_of_law(law_out, _output_kernel(y), r, _Z0, h, P, delta, paper, b)
 
 
 @njit(cache=True)

@@ -19,7 +19,7 @@ import datetime
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement
 
-from .params import JUMP_RULES, PARAM_INFO, YAW_RATE_MODES, ControllerParams
+from .params import JUMP_RULES, PARAM_INFO, VECTOR_PARAM_INFO, YAW_RATE_MODES, ControllerParams
 from .signals import REF_BLOCKS, STATE_BLOCKS
 
 __all__ = [
@@ -105,11 +105,26 @@ UNITS: dict[str, dict[str, int]] = {
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "kg": {"kg": 1},
     "kg.m2": {"kg": 1, "m": 2},
+    "1/s3": {"s": -3},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "1/m": {"m": -1},
 }
 
 
 def code_of(table: str, item: str) -> int:
-    """FMI integer code (1-based) of ``item`` in the code table ``table``."""
+    """FMI integer code (1-based) of ``item`` in the code table ``table``.
+
+    Parameters
+    ----------
+    table : str
+        A code table of :data:`CODES`.
+    item : str
+        An item of it.
+
+    Returns
+    -------
+    int
+    """
     for k, (name, _) in enumerate(CODES[table]):
         if name == item:
             return k + 1
@@ -118,7 +133,19 @@ def code_of(table: str, item: str) -> int:
 
 
 def item_of(table: str, code: int) -> str:
-    """Inverse of :func:`code_of`; raises ValueError naming the allowed codes."""
+    """Inverse of :func:`code_of`; raises ValueError naming the allowed codes.
+
+    Parameters
+    ----------
+    table : str
+        A code table of :data:`CODES`.
+    code : int
+        A 1-based code.
+
+    Returns
+    -------
+    str
+    """
     items = CODES[table]
     if isinstance(code, bool) or not isinstance(code, int) or not 1 <= code <= len(items):
         allowed = ", ".join(f"{k + 1} {name}" for k, (name, _) in enumerate(items))
@@ -162,6 +189,10 @@ class Var:
 #: The gains of :class:`ControllerParams` that are FMU parameters, in value-reference order.
 GAIN_NAMES = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", "k_q")
 #: The FMU's inertia parameters and their entry (row, column) of ``J`` (symmetric).
+#: Integral action (D11) and drag feed-forward (D12) parameters, appended after the others so
+#: that the earlier value references stay: scalar gains, then 3-vectors ``name0..name2``.
+EXTRA_GAIN_NAMES = ("k_i", "M_i", "k_iw", "M_iw", "tau_c")
+VECTOR_NAMES = ("drag_lin", "drag_quad")
 INERTIA_ENTRIES = (("Jxx", (0, 0)), ("Jyy", (1, 1)), ("Jzz", (2, 2)), ("Jxy", (0, 1)),
                    ("Jxz", (0, 2)), ("Jyz", (1, 2)))
 
@@ -188,11 +219,23 @@ def parameter_values(params: ControllerParams, mrp_set_start: int = 0
     out["jump_rule"] = code_of("JumpRule", params.jump_rule)
     out["yaw_rate"] = code_of("YawRate", params.yaw_rate)
     out["mrp_set_start"] = int(mrp_set_start)
+    out.update({n: getattr(params, n) for n in EXTRA_GAIN_NAMES})
+    for n in VECTOR_NAMES:
+        out.update({f"{n}{k}": float(c) for k, c in enumerate(getattr(params, n))})
     return out
 
 
 def params_from_values(values) -> ControllerParams:
     """Validated :class:`ControllerParams` from FMU parameter values (a mapping by FMI name).
+
+    Parameters
+    ----------
+    values : mapping
+        FMI variable name -> value.
+
+    Returns
+    -------
+    ControllerParams
 
     Raises
     ------
@@ -204,10 +247,14 @@ def params_from_values(values) -> ControllerParams:
     J = [[0.0] * 3 for _ in range(3)]
     for n, (i, j) in INERTIA_ENTRIES:
         J[i][j] = J[j][i] = values[n]
+    extra = {n: values[n] for n in EXTRA_GAIN_NAMES if n in values}
+    for n in VECTOR_NAMES:
+        if f"{n}0" in values:
+            extra[n] = tuple(values[f"{n}{k}"] for k in range(3))
     return ControllerParams(
         **{n: values[n] for n in GAIN_NAMES}, m=values["m"], J=J, g=values["g"],
         yaw_rate=item_of("YawRate", values["yaw_rate"]),
-        jump_rule=item_of("JumpRule", values["jump_rule"]))
+        jump_rule=item_of("JumpRule", values["jump_rule"]), **extra)
 
 
 def _contract_inputs() -> list[Var]:
@@ -264,6 +311,14 @@ def _interface() -> list[Var]:
         v.append(Var(name, "Real", "parameter", "fixed", s, unit, what))
     v.append(Var("mrp_set_start", "Integer", "parameter", "fixed", 0, "",
                  "initial MRP set: 0 the shortest set at the first step, +1 or -1"))
+    for name in EXTRA_GAIN_NAMES:
+        unit, what = PARAM_INFO[name]
+        v.append(Var(name, "Real", "parameter", "tunable", getattr(d, name), unit, what))
+    for name in VECTOR_NAMES:
+        unit, what = VECTOR_PARAM_INFO[name]
+        for k in range(3):
+            v.append(Var(f"{name}{k}", "Real", "parameter", "tunable",
+                         float(getattr(d, name)[k]), unit, f"{what}; body {_XYZ[k]}"))
     for i, var in enumerate(v):
         var.vr = i
     return v

@@ -23,13 +23,18 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .law import LAW_SLICE, N_LAW_OUT, control_law_fast
+from .errors import ParameterTypeError
+from .law import LAW_SLICE, N_LAW_OUT, N_Z, Z_BLOCKS, active_states, control_law_fast
 from .params import ControllerParams
 from .signals import INPUT_NAMES, N_STATE, REF_NAMES, REF_SLICE, STATE_NAMES, STATE_SLICE
 from .trajectory import Trajectory
 
 _Q = STATE_SLICE["q"]
 _QR = slice(N_STATE + REF_SLICE["qr"].start, N_STATE + REF_SLICE["qr"].stop)
+
+_DZ = LAW_SLICE["dz"]
+#: State names of the controller block with integral action (D11).
+Z_NAMES = [f"{b}[{i}]" for b, n in Z_BLOCKS for i in range(n)]
 
 #: Diagnostics that :func:`controller_iosys` can expose as extra outputs.
 DIAGNOSTIC_OUTPUTS = ("theta_err", "w_err", "p_err", "v_err", "sat_p", "sat_v", "h", "V2")
@@ -82,7 +87,12 @@ def controller_iosys(params: ControllerParams | None = None, mrp_set: int = 1,
     control.NonlinearIOSystem
         Inputs ``p[0..2], v[0..2], q[0..3], w[0..2]`` (measured state) and ``pd, vd, ad, jd,
         sd, qr, wr, dwr`` (reference); outputs ``T`` (N), ``tau[0..2]`` (N m) and the
-        requested diagnostics; no states; parameter ``mrp_set``.
+        requested diagnostics; parameter ``mrp_set``. No states, unless the law has
+        integral action (D11): then the states ``xi[0..2]`` (m/s^2, when ``k_i > 0``) and
+        ``zeta[0..2]`` (N m, when ``k_iw > 0``) of the force and torque estimators, and
+        with rotor-lag compensation (``tau_c > 0``, D13) ``u_act[0..3]`` (N, N m), the
+        controller's model of the rotors' wrench; their derivative is the law's ``dz``;
+        they appear in trims and linearizations.
 
     Examples
     --------
@@ -96,19 +106,43 @@ def controller_iosys(params: ControllerParams | None = None, mrp_set: int = 1,
     >>> np.round(u, 4).tolist()                          # T = m g = 4.5126 N, no torque
     [4.5126, 0.0, 0.0, 0.0, 0.0]
     """
+    if params is not None and not isinstance(params, ControllerParams):
+        raise ParameterTypeError(f"params must be a ControllerParams (or None for the "
+                                 f"paper's), got {type(params).__name__}")
     prm = params or ControllerParams()
     P = prm.as_array()
     idx, out_names = output_selection(LAW_SLICE, diagnostics, DIAGNOSTIC_OUTPUTS, mrp_set)
     zero = np.zeros(len(idx))
+
+    # only the estimators that are on are states (an estimator with zero gain would be a
+    # constant, a pole at exactly 0 that no input reaches)
+    active = active_states(prm)
+    integral = active.size > 0
+    dz_index = np.arange(_DZ.start, _DZ.stop)[active]
+
+    def _z(x):
+        z = np.zeros(N_Z)
+        z[active] = np.asarray(x, dtype=float)
+        return z
 
     def _outfcn(t, x, u, params=None):
         u = np.asarray(u, dtype=float)
         if _is_placeholder(u):
             return zero
         h = (params or {}).get("mrp_set", mrp_set)
-        return control_law_fast(u[:N_STATE], u[N_STATE:], h, P).flat[idx]
+        return control_law_fast(u[:N_STATE], u[N_STATE:], h, P,
+                                _z(x) if integral else None).flat[idx]
 
-    sys = ct.nlsys(None, _outfcn, inputs=STATE_NAMES + REF_NAMES, outputs=out_names,
+    def _updfcn(t, x, u, params=None):
+        u = np.asarray(u, dtype=float)
+        if _is_placeholder(u):
+            return np.zeros(active.size)
+        h = (params or {}).get("mrp_set", mrp_set)
+        return control_law_fast(u[:N_STATE], u[N_STATE:], h, P, _z(x)).flat[dz_index]
+
+    sys = ct.nlsys(_updfcn if integral else None, _outfcn, inputs=STATE_NAMES + REF_NAMES,
+                   outputs=out_names,
+                   states=[Z_NAMES[i] for i in active] if integral else None,
                    name=name, params={"mrp_set": mrp_set})
     sys.controller_params = prm
     return sys
@@ -180,7 +214,8 @@ class ClosedLoop:
 
 def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = None,
                       plant: ct.NonlinearIOSystem | None = None, mrp_set: int = 1,
-                      name: str = "closed_loop") -> ClosedLoop:
+                      name: str = "closed_loop",
+                      ctrl: ct.NonlinearIOSystem | None = None) -> ClosedLoop:
     """Close the loop by signal names: ``ct.interconnect([plant, ctrl, ref])``.
 
     Parameters
@@ -198,6 +233,11 @@ def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = 
         Initial value of the ``mrp_set`` parameter.
     name : str
         Name of the interconnected system.
+    ctrl : control.NonlinearIOSystem, optional
+        The controller block, named ``ctrl``, with the contract's inputs and outputs and a
+        ``controller_params`` attribute (e.g. a baseline's block from
+        :func:`mrpquad_ctrl.controllers.make_controller_iosys`); default
+        :func:`controller_iosys` of ``params`` (the MRP law).
 
     Returns
     -------
@@ -219,7 +259,8 @@ def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = 
         from mrpquad_models import quadrotor_iosys
 
         plant = quadrotor_iosys(name="plant")
-    ctrl = controller_iosys(prm, mrp_set=mrp_set, name="ctrl")
+    if ctrl is None:
+        ctrl = controller_iosys(prm, mrp_set=mrp_set, name="ctrl")
     ref = reference_iosys(trajectory, name="ref")
     # plant inputs beyond the commands (wind, noise, ...) become external inputs by name
     extra = [u for u in plant.input_labels if u not in INPUT_NAMES]

@@ -74,6 +74,61 @@ from .signals import N_REF, N_STATE, REF_SLICE, STATE_SLICE
 QUAT_TOL = 1e-6
 #: Length of the parameter vector the kernel reads (:meth:`ControllerParams.as_array`).
 N_PARAM = len(PARAM_LAYOUT)
+#: Controller states of the law (integral action, D11): ``xi[0..2]`` (force estimator, m/s^2)
+#: and ``zeta[0..2]`` (torque estimator, N m). All zero and constant when ``k_i = k_iw = 0``.
+#: Then the rotor-lag compensation's model of the wrench the rotors deliver, ``u_act`` =
+#: (T, tau) (N, N m; D13), all zero and constant when ``tau_c = 0``.
+Z_BLOCKS: tuple[tuple[str, int], ...] = (("xi", 3), ("zeta", 3), ("u_act", 4))
+N_Z = 10
+@njit(cache=True, error_model="numpy")
+def z_step(dt, tau_c, i):
+    """Step that advances controller state ``i`` over a sample interval ``dt`` in the sampled
+    controller: ``z_i += z_step * dz_i``. ``dt`` (forward Euler) for the estimators (D11);
+    for the actuator model ``u_act`` (D13) its exact zero-order-hold step,
+    ``tau_c (1 - exp(-dt / tau_c))`` (``dz = (u - u_act) / tau_c``), which stays stable for
+    any ``dt / tau_c`` (forward Euler would not beyond 2).
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval (s).
+    tau_c : float
+        The law's rotor-lag compensation time constant (s; 0 = off).
+    i : int
+        Index into ``z`` (:data:`Z_BLOCKS`).
+
+    Returns
+    -------
+    float
+        The step (s).
+    """
+    if i >= 6 and tau_c > 0.0:
+        return tau_c * -np.expm1(-dt / tau_c)
+    return dt
+
+
+def active_states(params: ControllerParams) -> np.ndarray:
+    """Indices into ``z`` (:data:`Z_BLOCKS`) of the controller states that are on.
+
+    Parameters
+    ----------
+    params : ControllerParams
+        ``xi`` with ``k_i > 0``, ``zeta`` with ``k_iw > 0``, ``u_act`` with ``tau_c > 0``.
+
+    Returns
+    -------
+    ndarray of int
+        The indices (empty for the paper's static law). A state that is off is a constant
+        (its rate is zero), not a state: python-control blocks and linearizations leave it
+        out.
+    """
+    on = ([params.k_i > 0.0] * 3 + [params.k_iw > 0.0] * 3 + [params.tau_c > 0.0] * 4)
+    return np.flatnonzero(on)
+
+
+#: Smoothing speed of |v_d| in the parasitic-drag feed-forward (m/s): |v| -> sqrt(|v|^2 + eps^2)
+#: keeps its second derivative bounded at v_d = 0 (D12).
+DRAG_V_EPS = 0.1
 
 # Parallel batches (prange) run on numba's "workqueue" threading layer unless the user chose
 # one (NUMBA_THREADING_LAYER): the default pick here, GNU OpenMP, aborts every child that a
@@ -96,6 +151,7 @@ LAW_BLOCKS: tuple[tuple[str, int], ...] = (
     ("q_err", 4), ("h", 1), ("theta_err", 3), ("dtheta_err", 3),
     ("w_star", 3), ("w_err", 3), ("dw_star", 3), ("varsigma", 3),
     ("V1", 1), ("W", 1), ("V2", 1), ("V2dot_bound", 1),
+    ("d_hat", 3), ("tau_hat", 3), ("dz", N_Z), ("f_drag", 3),
 )
 LAW_SLICE: dict[str, slice] = {}
 _k = 0
@@ -125,6 +181,154 @@ def _logcosh(x):
 
 
 @njit(cache=True, error_model="numpy")
+def _leak(s, M):
+    """Anti-windup leak of an estimator state (D11) with its derivative:
+    ``sign(s) max(0, |s| - 2 M)^2 / M`` (per second), zero inside ``|s| <= 2 M``, C1."""
+    e = np.maximum(np.abs(s) - 2.0 * M, 0.0)
+    return np.copysign(1.0, s) * e * e / M, 2.0 * e / M
+
+
+@njit(cache=True, error_model="numpy")
+def _estimate(s, M, gain, g_s, dg_s):
+    """Time derivatives of a bounded estimate ``M tanh(s / M)`` (D11) whose state obeys
+    ``s' = gain g_s - leak(s)``, with ``g_s'`` = ``dg_s``: returns the estimate's first and
+    second derivatives and ``s'``."""
+    _, d1, d2 = _sat(s, M)
+    lk, dlk = _leak(s, M)
+    sd = gain * g_s - lk
+    sdd = gain * dg_s - dlk * sd
+    return d1 * sd, d2 * sd * sd + d1 * sdd, sd
+
+
+@njit(cache=True, error_model="numpy")
+def _predicted(x, r, z, P, tc):
+    """The measured state and the reference sample predicted ``tc`` ahead (D13).
+
+    State: one Euler step of the controller's model (6) with the wrench the rotors deliver
+    now, ``u_act = z[6:10]`` (the actuator model's states): ``p + tc v``,
+    ``v + tc (T_act/m R e3 - g e3 - f + d_hat)`` with the drag feed-forward ``f`` and the
+    force estimate, ``q + (tc / 2) q (0, w)`` (normalised by the kernel),
+    ``w + tc J^-1 (tau_act - w x J w)``. Reference: its Taylor series from the sample's own
+    derivatives (``p_d`` to snap, ``q_r`` by its rate, ``w_r`` by ``w_r'``). With ``tc = 0``
+    both are ``x``, ``r`` exactly. Returns two tuples (13, 25).
+    """
+    m, g, M_i = P[8], P[9], P[22]
+    q = (x[6], x[7], x[8], x[9])
+    nq = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    qn = (q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq)
+    w = (x[10], x[11], x[12])
+    Re3 = qrot(qn, _E3)
+    f, _, _ = drag_feedforward(r, P)
+    Ta = z[6] / m
+    acc = (Ta * Re3[0] - f[0] + M_i * np.tanh(z[0] / M_i),
+           Ta * Re3[1] - f[1] + M_i * np.tanh(z[1] / M_i),
+           Ta * Re3[2] - g - f[2] + M_i * np.tanh(z[2] / M_i))
+    dq = qmul(q, (0.0, w[0], w[1], w[2]))
+    Jw = _jmul(P, w)
+    rhs = sub((z[7], z[8], z[9]), cross(w, Jw))
+    # J^-1 rhs by the adjugate (J symmetric positive definite, validated)
+    a, b, c = P[10], P[11], P[12]
+    d, e, f2 = P[14], P[15], P[18]
+    det = a * (d * f2 - e * e) - b * (b * f2 - e * c) + c * (b * e - d * c)
+    dw = ((d * f2 - e * e) * rhs[0] + (c * e - b * f2) * rhs[1] + (b * e - c * d) * rhs[2],
+          (c * e - b * f2) * rhs[0] + (a * f2 - c * c) * rhs[1] + (b * c - a * e) * rhs[2],
+          (b * e - c * d) * rhs[0] + (b * c - a * e) * rhs[1] + (a * d - b * b) * rhs[2])
+    h2 = 0.5 * tc
+    xp = (x[0] + tc * x[3], x[1] + tc * x[4], x[2] + tc * x[5],
+          x[3] + tc * acc[0], x[4] + tc * acc[1], x[5] + tc * acc[2],
+          q[0] + h2 * dq[0], q[1] + h2 * dq[1], q[2] + h2 * dq[2], q[3] + h2 * dq[3],
+          w[0] + tc * dw[0] / det, w[1] + tc * dw[1] / det, w[2] + tc * dw[2] / det)
+    t2, t3, t4 = tc * tc / 2.0, tc * tc * tc / 6.0, tc * tc * tc * tc / 24.0
+    qr = (r[15], r[16], r[17], r[18])
+    dqr = qmul(qr, (0.0, r[19], r[20], r[21]))
+    rp = (r[0] + tc * r[3] + t2 * r[6] + t3 * r[9] + t4 * r[12],
+          r[1] + tc * r[4] + t2 * r[7] + t3 * r[10] + t4 * r[13],
+          r[2] + tc * r[5] + t2 * r[8] + t3 * r[11] + t4 * r[14],
+          r[3] + tc * r[6] + t2 * r[9] + t3 * r[12],
+          r[4] + tc * r[7] + t2 * r[10] + t3 * r[13],
+          r[5] + tc * r[8] + t2 * r[11] + t3 * r[14],
+          r[6] + tc * r[9] + t2 * r[12], r[7] + tc * r[10] + t2 * r[13],
+          r[8] + tc * r[11] + t2 * r[14],
+          r[9] + tc * r[12], r[10] + tc * r[13], r[11] + tc * r[14],
+          r[12], r[13], r[14],
+          qr[0] + h2 * dqr[0], qr[1] + h2 * dqr[1], qr[2] + h2 * dqr[2], qr[3] + h2 * dqr[3],
+          r[19] + tc * r[22], r[20] + tc * r[23], r[21] + tc * r[24],
+          r[22], r[23], r[24])
+    return xp, rp
+
+
+@njit(cache=True, error_model="numpy")
+def drag_feedforward(r, P):
+    """Rotor and parasitic drag feed-forward f(t) (m/s^2, inertial) and its exact first two
+    time derivatives, from the reference sample alone (D12).
+
+    ``f = R_r (s D_l + n D_q) R_r' v_d``: ``D_l = diag(drag_lin)``, ``D_q = diag(drag_quad)``,
+    ``s = sqrt(|a_d + g e3| / g)`` (rotor speed relative to hover: RotorPy's H-force is
+    proportional to rotor speed), ``n = sqrt(|v_d|^2 + DRAG_V_EPS^2)``. It enters the law as
+    an added reference acceleration (the drag the thrust must overcome); its derivatives use
+    ``j_d``, ``s_d``, ``w_r``, ``w_r'`` of the sample.
+
+    Parameters
+    ----------
+    r : (25,) array or tuple
+        Reference sample.
+    P : (N_PARAM,) array
+        :meth:`ControllerParams.as_array` (``drag_lin``, ``drag_quad``, ``g``).
+
+    Returns
+    -------
+    f, df, ddf : tuples of 3 floats
+        The feed-forward (m/s^2, inertial) and its first and second time derivatives.
+    """
+    g = P[9]
+    dl = (P[25], P[26], P[27])
+    dq = (P[28], P[29], P[30])
+    vd = (r[3], r[4], r[5])
+    ad = (r[6], r[7], r[8])
+    jd = (r[9], r[10], r[11])
+    sd = (r[12], r[13], r[14])
+    nqr = np.sqrt(r[15] * r[15] + r[16] * r[16] + r[17] * r[17] + r[18] * r[18])
+    qr = (r[15] / nqr, r[16] / nqr, r[17] / nqr, r[18] / nqr)
+    wr = (r[19], r[20], r[21])
+    dwr = (r[22], r[23], r[24])
+    qrc = qconj(qr)
+    # body-frame reference velocity and its derivatives: (R_r' a)' = R_r' a' - w_r x R_r' a
+    vb = qrot(qrc, vd)
+    ab = qrot(qrc, ad)
+    jb = qrot(qrc, jd)
+    dvb = sub(ab, cross(wr, vb))
+    ddvb = sub(sub(sub(jb, cross(wr, ab)), cross(dwr, vb)), cross(wr, dvb))
+    # rotor-speed ratio s = sqrt(|u| / g), u = a_d + g e3 (regularised at |u| -> 0)
+    u = (ad[0], ad[1], ad[2] + g)
+    nu = np.sqrt(dot(u, u) + (1e-3 * g) ** 2)
+    dnu = dot(u, jd) / nu
+    ddnu = (dot(jd, jd) + dot(u, sd)) / nu - dnu * dnu / nu
+    s = np.sqrt(nu / g)
+    ds = 0.5 * s * dnu / nu
+    dds = 0.5 * (ds * dnu + s * ddnu - s * dnu * dnu / nu) / nu
+    # smoothed speed n = sqrt(|v_d|^2 + eps^2)
+    n = np.sqrt(dot(vd, vd) + DRAG_V_EPS * DRAG_V_EPS)
+    dn = dot(vd, ad) / n
+    ddn = (dot(ad, ad) + dot(vd, jd)) / n - dn * dn / n
+    D = (s * dl[0] + n * dq[0], s * dl[1] + n * dq[1], s * dl[2] + n * dq[2])
+    dD = (ds * dl[0] + dn * dq[0], ds * dl[1] + dn * dq[1], ds * dl[2] + dn * dq[2])
+    ddD = (dds * dl[0] + ddn * dq[0], dds * dl[1] + ddn * dq[1], dds * dl[2] + ddn * dq[2])
+    gb = (D[0] * vb[0], D[1] * vb[1], D[2] * vb[2])
+    dgb = (dD[0] * vb[0] + D[0] * dvb[0], dD[1] * vb[1] + D[1] * dvb[1],
+           dD[2] * vb[2] + D[2] * dvb[2])
+    ddgb = (ddD[0] * vb[0] + 2.0 * dD[0] * dvb[0] + D[0] * ddvb[0],
+            ddD[1] * vb[1] + 2.0 * dD[1] * dvb[1] + D[1] * ddvb[1],
+            ddD[2] * vb[2] + 2.0 * dD[2] * dvb[2] + D[2] * ddvb[2])
+    # back to the inertial frame: (R_r b)' = R_r (b' + w_r x b)
+    f = qrot(qr, gb)
+    wg = cross(wr, gb)
+    df = qrot(qr, add(dgb, wg))
+    ddf = qrot(qr, add(add(ddgb, scale(2.0, cross(wr, dgb))),
+                       add(cross(dwr, gb), cross(wr, wg))))
+    return f, df, ddf
+
+
+@njit(cache=True, error_model="numpy")
 def _put3(out, k, a):
     out[k] = a[0]
     out[k + 1] = a[1]
@@ -148,7 +352,7 @@ def _jmul(P, w):
 
 
 @njit(cache=True, error_model="numpy")
-def law_kernel(x, r, h, P, out):
+def law_kernel(x, r, z, h, P, out):
     """Evaluate the control law and its diagnostics at one state (compiled kernel).
 
     Parameters
@@ -157,6 +361,9 @@ def law_kernel(x, r, h, P, out):
         Measured state ``p, v, q, w`` (:mod:`mrpquad_ctrl.signals`).
     r : (25,) float array
         Reference sample ``pd, vd, ad, jd, sd, qr, wr, dwr``.
+    z : (N_Z,) float array
+        Controller states ``xi, zeta`` of the integral action (:data:`Z_BLOCKS`); their
+        time derivative is the output block ``dz``. Zeros when ``k_i = k_iw = 0``.
     h : float
         MRP set: +1 original, -1 shadow, 0 shortest (memoryless).
     P : (21,) float array
@@ -173,22 +380,28 @@ def law_kernel(x, r, h, P, out):
     k_p, k_v, k_w, k_th, k_b = P[0], P[1], P[2], P[3], P[4]
     M_p, M_v, m, g = P[5], P[6], P[8], P[9]
     yaw_paper, k_q = P[19], P[20]
+    k_i, M_i, k_iw, M_iw = P[21], P[22], P[23], P[24]
+    tc = P[31]
     k_bq = k_b / k_q  # weight of varsigma in (32) with the attitude weight k_q
 
-    p = (x[0], x[1], x[2])
-    v = (x[3], x[4], x[5])
-    nq = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    q = (x[6] / nq, x[7] / nq, x[8] / nq, x[9] / nq)
-    w = (x[10], x[11], x[12])
-    pd = (r[0], r[1], r[2])
-    vd = (r[3], r[4], r[5])
-    ad = (r[6], r[7], r[8])
-    jd = (r[9], r[10], r[11])
-    sd = (r[12], r[13], r[14])
-    nqr = np.sqrt(r[15] * r[15] + r[16] * r[16] + r[17] * r[17] + r[18] * r[18])
-    qr = (r[15] / nqr, r[16] / nqr, r[17] / nqr, r[18] / nqr)
-    wr = (r[19], r[20], r[21])
-    dwr = (r[22], r[23], r[24])
+    # D13: with tau_c > 0 the state and the reference are predicted tau_c ahead (with
+    # tau_c = 0 every prediction below is the measured value itself, exactly).
+    xp, rp = _predicted(x, r, z, P, tc)
+    p = (xp[0], xp[1], xp[2])
+    v = (xp[3], xp[4], xp[5])
+    nq = np.sqrt(xp[6] * xp[6] + xp[7] * xp[7] + xp[8] * xp[8] + xp[9] * xp[9])
+    q = (xp[6] / nq, xp[7] / nq, xp[8] / nq, xp[9] / nq)
+    w = (xp[10], xp[11], xp[12])
+    pd = (rp[0], rp[1], rp[2])
+    vd = (rp[3], rp[4], rp[5])
+    ad_r = (rp[6], rp[7], rp[8])
+    jd_r = (rp[9], rp[10], rp[11])
+    sd_r = (rp[12], rp[13], rp[14])
+    nqr = np.sqrt(rp[15] * rp[15] + rp[16] * rp[16] + rp[17] * rp[17] + rp[18] * rp[18])
+    qr = (rp[15] / nqr, rp[16] / nqr, rp[17] / nqr, rp[18] / nqr)
+    wr = (rp[19], rp[20], rp[21])
+    dwr = (rp[22], rp[23], rp[24])
+    f_dr, df_dr, ddf_dr = drag_feedforward(rp, P)
 
     # (12) position and velocity errors; their closed-loop derivatives from (6a)/(13).
     p_err = sub(p, pd)
@@ -203,16 +416,36 @@ def law_kernel(x, r, h, P, out):
     sv2, dsv2, ddsv2 = _sat(s_v[2], M_v)
     sat_p = (sp0, sp1, sp2)
     sat_v = (sv0, sv1, sv2)
+    # dV1/dv~ = k_p (v~ + sigma_p) (fact 4): the force estimator's input (D11).
+    gv = scale(k_p, add(v_err, sat_p))
+
+    # D11/D12: the drag feed-forward and the bounded disturbance estimate enter as an added
+    # reference acceleration ad = p_d'' + f - d_hat (and jd, sd its exact derivatives below);
+    # with both off, ad is p_d'' exactly.
+    d_hat = (M_i * np.tanh(z[0] / M_i), M_i * np.tanh(z[1] / M_i), M_i * np.tanh(z[2] / M_i))
+    ad = (ad_r[0] + f_dr[0] - d_hat[0], ad_r[1] + f_dr[1] - d_hat[1],
+          ad_r[2] + f_dr[2] - d_hat[2])
 
     # (16) saturated position law and (15) thrust.
     u_p = (-sp0 - sv0 + ad[0], -sp1 - sv1 + ad[1], -sp2 - sv2 + g + ad[2])
     nu = np.sqrt(dot(u_p, u_p))
 
-    # u_p' : v~' = |u_p| R e3 - g e3 - p_d'' (6a with T = m |u_p|).
+    # u_p' : v~' = |u_p| R e3 - g e3 - ad (6a with T = m |u_p|, the drag f and the estimated
+    # disturbance d_hat in the controller's model).
     Re3 = qrot(q, _E3)
     a_err = (nu * Re3[0] - ad[0], nu * Re3[1] - ad[1], nu * Re3[2] - g - ad[2])
     ds_p = scale(k_p, add(v_err, a_err))
     ds_v = scale(k_v, a_err)
+    # d/dt dV1/dv~ along the model, and the estimator's xi', d_hat', d_hat'' (exact).
+    dgv = (k_p * (a_err[0] + dsp0 * ds_p[0]), k_p * (a_err[1] + dsp1 * ds_p[1]),
+           k_p * (a_err[2] + dsp2 * ds_p[2]))
+    gam = k_i / (k_p * k_p)
+    ddh0, dddh0, dxi0 = _estimate(z[0], M_i, gam, gv[0], dgv[0])
+    ddh1, dddh1, dxi1 = _estimate(z[1], M_i, gam, gv[1], dgv[1])
+    ddh2, dddh2, dxi2 = _estimate(z[2], M_i, gam, gv[2], dgv[2])
+    jd = (jd_r[0] + df_dr[0] - ddh0, jd_r[1] + df_dr[1] - ddh1, jd_r[2] + df_dr[2] - ddh2)
+    sd = (sd_r[0] + ddf_dr[0] - dddh0, sd_r[1] + ddf_dr[1] - dddh1,
+          sd_r[2] + ddf_dr[2] - dddh2)
     du_p = (-dsp0 * ds_p[0] - dsv0 * ds_v[0] + jd[0],
             -dsp1 * ds_p[1] - dsv1 * ds_v[1] + jd[1],
             -dsp2 * ds_p[2] - dsv2 * ds_v[2] + jd[2])
@@ -296,7 +529,6 @@ def law_kernel(x, r, h, P, out):
 
     # (33) varsigma = M(theta, u)^T R_d^T dV1/dv~, u = |u_p| e3, dV1/dv~ = k_p (v~ + sigma_p):
     # M^T y = (-8 u x (theta x y) + 4 (1 - |theta|^2) u x y) / (1 + |theta|^2)^2.
-    gv = scale(k_p, add(v_err, sat_p))
     y = qrot(qd_c, gv)
     u = (0.0, 0.0, nu)
     t2 = dot(th, th)
@@ -312,8 +544,6 @@ def law_kernel(x, r, h, P, out):
 
     # omega*' (exact): -k_th theta' + d(E^T w_d)/dt - (k_b/k_q) varsigma'.
     d_Et_wd = sub(qrot(qconj(q_err), dw_d), cross(w_e, Et_wd))
-    dgv = (k_p * (a_err[0] + dsp0 * ds_p[0]), k_p * (a_err[1] + dsp1 * ds_p[1]),
-           k_p * (a_err[2] + dsp2 * ds_p[2]))
     dy = sub(qrot(qd_c, dgv), cross(w_d, y))  # (R_d^T)' = -[w_d]x R_d^T
     du = (0.0, 0.0, dnu)
     tdt = dot(th, dth)
@@ -328,7 +558,14 @@ def law_kernel(x, r, h, P, out):
 
     Jw = _jmul(P, w)
     Jdws = _jmul(P, dw_star)
-    tau = add(sub(sub(scale(-k_w, w_err), scale(k_q, th)), cross(Jw, w)), Jdws)
+    tau0 = add(sub(sub(scale(-k_w, w_err), scale(k_q, th)), cross(Jw, w)), Jdws)
+    # D11: the bounded torque-disturbance estimate, zeta' = k_iw w~ - leak(zeta).
+    tau_hat = (M_iw * np.tanh(z[3] / M_iw), M_iw * np.tanh(z[4] / M_iw),
+               M_iw * np.tanh(z[5] / M_iw))
+    tau = sub(tau0, tau_hat)
+    lk3 = _leak(z[3], M_iw)[0]
+    lk4 = _leak(z[4], M_iw)[0]
+    lk5 = _leak(z[5], M_iw)[0]
     T = m * nu
 
     # (20) V1 with upper limit k_p (p~ + v~) (fact 4); (22) W; (36) V2 and the bound of (37),
@@ -368,13 +605,28 @@ def law_kernel(x, r, h, P, out):
     out[71] = W
     out[72] = V2
     out[73] = V2dot_bound
+    _put3(out, 74, d_hat)
+    _put3(out, 77, tau_hat)
+    out[80] = dxi0
+    out[81] = dxi1
+    out[82] = dxi2
+    out[83] = k_iw * w_err[0] - lk3
+    out[84] = k_iw * w_err[1] - lk4
+    out[85] = k_iw * w_err[2] - lk5
+    # D13: the actuator model u_act' = (u - u_act) / tau_c (zero rate when tau_c = 0)
+    inv_tc = tc / (tc * tc + 1e-300)
+    out[86] = (T - z[6]) * inv_tc
+    out[87] = (tau[0] - z[7]) * inv_tc
+    out[88] = (tau[1] - z[8]) * inv_tc
+    out[89] = (tau[2] - z[9]) * inv_tc
+    _put3(out, 90, f_dr)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def law_kernel_batch(X, R, H, P, OUT):
+def law_kernel_batch(X, R, Z, H, P, OUT):
     """:func:`law_kernel` over a leading batch axis, in parallel (``prange``)."""
     for i in prange(X.shape[0]):
-        law_kernel(X[i], R[i], H[i], P, OUT[i])
+        law_kernel(X[i], R[i], Z[i], H[i], P, OUT[i])
 
 
 # --------------------------------------------------------------------------------------
@@ -479,9 +731,13 @@ _HUGE = 1e100
 
 
 def _check_outputs(out: np.ndarray, X: np.ndarray | None = None,
-                   R: np.ndarray | None = None) -> None:
+                   R: np.ndarray | None = None, P: np.ndarray | None = None) -> None:
     if _all_finite(out):
         return
+    if P is not None and not np.all(np.isfinite(P)):  # a raw vector: nothing checked it
+        bad = [f"{PARAM_LAYOUT[i]} = {float(P[i])!r}" for i in np.flatnonzero(~np.isfinite(P))]
+        raise ParameterError(f"control law output is not finite because the parameter "
+                             f"vector is not: {', '.join(bad)}")
     big = max(float(np.abs(X).max()) if X is not None else 0.0,
               float(np.abs(R).max()) if R is not None else 0.0)
     if big > _HUGE:
@@ -556,7 +812,8 @@ def checked_sample(x, r, *, copy: bool = False) -> tuple[np.ndarray, np.ndarray]
     return xa, ra
 
 
-def control_law(x, r, h: int = 0, params: ControllerParams | None = None) -> LawOutput:
+def control_law(x, r, h: int = 0, params: ControllerParams | None = None,
+                z=None) -> LawOutput:
     """Evaluate thrust T (15), torque tau (34) and all diagnostics at one state.
 
     Parameters
@@ -569,6 +826,9 @@ def control_law(x, r, h: int = 0, params: ControllerParams | None = None) -> Law
         Hybrid memory: MRP set of the attitude error (0: the shortest set, memoryless).
     params : ControllerParams, optional
         Gains and model; the paper's defaults when omitted.
+    z : (6,) array_like, optional
+        Integral-action states ``xi, zeta`` (:data:`Z_BLOCKS`, D11); zeros when omitted.
+        Their derivative is ``out.dz``.
 
     Returns
     -------
@@ -591,10 +851,39 @@ def control_law(x, r, h: int = 0, params: ControllerParams | None = None) -> Law
     >>> round(out.T, 4), np.round(out.tau, 6).tolist(), round(out.V2, 6)
     (4.7596, [0.0, 0.0, 0.0], 0.00017)
     """
-    return control_law_fast(x, r, h, (params or _DEFAULT).as_array())
+    return control_law_fast(x, r, h, (params or _DEFAULT).as_array(), z)
 
 
-def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
+def checked_z(z) -> np.ndarray:
+    """The integral-action states as a validated (6,) float array (zeros for None).
+
+    Parameters
+    ----------
+    z : (6,) array_like or None
+        ``xi[0..2]`` (m/s^2) and ``zeta[0..2]`` (N m), :data:`Z_BLOCKS`.
+
+    Returns
+    -------
+    ndarray
+        float64 array of shape (6,).
+
+    Raises
+    ------
+    StateError
+        Wrong shape, complex or non-finite values.
+    """
+    if z is None:
+        return np.zeros(N_Z)
+    za = _real_array(z, "z")
+    if za.shape != (N_Z,):
+        raise StateError(f"z (integral states xi, zeta) must have shape ({N_Z},), "
+                         f"got {za.shape}")
+    if not _all_finite(za):
+        raise StateError(f"integral states z contain NaN or inf: {za}")
+    return za
+
+
+def control_law_fast(x, r, h, P: np.ndarray, z=None) -> LawOutput:
     """:func:`control_law` with the parameter vector precomputed (``params.as_array()``).
 
     Parameters
@@ -608,6 +897,8 @@ def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
     P : (N_PARAM,) ndarray
         :meth:`ControllerParams.as_array` (checked for length and dtype: the compiled
         kernel would otherwise read past a short vector).
+    z : (6,) array_like, optional
+        Integral-action states (zeros when omitted).
 
     Returns
     -------
@@ -623,12 +914,13 @@ def control_law_fast(x, r, h, P: np.ndarray) -> LawOutput:
     xa, ra = checked_sample(x, r)
     P = _check_param_vector(P)
     out = np.empty(N_LAW_OUT)
-    law_kernel(xa, ra, _check_h(h), P, out)
-    _check_outputs(out, xa, ra)
+    law_kernel(xa, ra, checked_z(z), _check_h(h), P, out)
+    _check_outputs(out, xa, ra, P)
     return LawOutput(out)
 
 
-def control_law_batch(X, R, H, params: ControllerParams | None = None) -> np.ndarray:
+def control_law_batch(X, R, H, params: ControllerParams | None = None,
+                      Z=None) -> np.ndarray:
     """Evaluate the law at a batch of states in parallel.
 
     Parameters
@@ -637,6 +929,8 @@ def control_law_batch(X, R, H, params: ControllerParams | None = None) -> np.nda
     R : (N, 25) array_like
     H : (N,) array_like of {+1, -1, 0} or a scalar
     params : ControllerParams, optional
+    Z : (N, 6) array_like, optional
+        Integral-action states per row (zeros when omitted).
 
     Returns
     -------
@@ -652,9 +946,15 @@ def control_law_batch(X, R, H, params: ControllerParams | None = None) -> np.nda
     if not np.all(np.isin(Ha, (-1.0, 0.0, 1.0))):
         raise StateError("MRP sets must be +1, -1 or 0")
     _check_inputs(Xa, Ra)
+    if Z is None:
+        Za = np.zeros((Xa.shape[0], N_Z))
+    else:
+        Za = np.ascontiguousarray(_real_array(Z, "Z"))
+        if Za.shape != (Xa.shape[0], N_Z) or not _all_finite(Za):
+            raise StateError(f"Z must be a finite (N, {N_Z}) array, got shape {Za.shape}")
     out = np.empty((Xa.shape[0], N_LAW_OUT))
     with _BATCH_LOCK:  # the workqueue layer must not run two parallel launches at once
-        law_kernel_batch(Xa, Ra, Ha, (params or _DEFAULT).as_array(), out)
+        law_kernel_batch(Xa, Ra, Za, Ha, (params or _DEFAULT).as_array(), out)
     _check_outputs(out, Xa, Ra)
     return out
 

@@ -97,6 +97,19 @@ def settle_time(t: np.ndarray, e: np.ndarray, tol: float) -> float | None:
     """Time after which ``e`` stays below ``tol`` (see the module notes).
 
     Returns 0.0 if every row is below ``tol``, ``None`` if the last row is not.
+
+    Parameters
+    ----------
+    t : (N,) ndarray
+        Times (s).
+    e : (N,) ndarray
+        Error samples.
+    tol : float
+        Tolerance.
+
+    Returns
+    -------
+    float or None
     """
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
@@ -117,6 +130,16 @@ def heading(q: np.ndarray) -> np.ndarray:
 
     ``q`` (N, 4): unit quaternions, scalar first, body -> inertial. Returns
     ``atan2(R[1, 0], R[0, 0])`` with ``R`` the rotation matrix of each ``q``.
+
+    Parameters
+    ----------
+    q : (N, 4) ndarray
+        Attitude quaternions.
+
+    Returns
+    -------
+    (N,) ndarray
+        Headings (rad).
     """
     q = np.asarray(q, dtype=float)
     q0, q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2], q[:, 3]

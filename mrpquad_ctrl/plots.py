@@ -89,7 +89,17 @@ def signal_style(k: int, second: bool = False) -> dict:
 
 
 def panel_title(ax, k: int, text: str) -> None:
-    """Title ``"(a) text"`` with the ``k``-th letter (every panel of a figure its own)."""
+    """Title ``"(a) text"`` with the ``k``-th letter (every panel of a figure its own).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The panel.
+    k : int
+        Its index (0 -> a).
+    text : str
+        The title.
+    """
     ax.set_title(f"({chr(ord('a') + k)}) {text}", fontsize=10)
 
 

@@ -17,7 +17,17 @@ __all__ = ["compile_note", "progress_bar", "wants_progress"]
 
 
 def wants_progress(quiet: bool) -> bool:
-    """Whether to show progress: standard error is a terminal and not ``--quiet``."""
+    """Whether to show progress: standard error is a terminal and not ``--quiet``.
+
+    Parameters
+    ----------
+    quiet : bool
+        The ``--quiet`` flag.
+
+    Returns
+    -------
+    bool
+    """
     return not quiet and sys.stderr.isatty()
 
 
@@ -27,6 +37,22 @@ def progress_bar(total: float, desc: str, unit: str = "s", enabled: bool = True
     """A callback ``update(done)`` (``done`` in ``unit``, monotone) drawing a tqdm bar.
 
     Yields a no-op when ``enabled`` is false.
+
+    Parameters
+    ----------
+    total : float
+        The quantity at 100 %.
+    desc : str
+        Label.
+    unit : str
+        Unit shown.
+    enabled : bool
+        Whether to draw a bar (else a no-op callback).
+
+    Returns
+    -------
+    context manager
+        Yields ``update(value)``.
     """
     if not enabled:
         yield lambda done: None
@@ -61,7 +87,13 @@ def _law_cached() -> bool:
 
 
 def compile_note(enabled: bool) -> None:
-    """Print one line on standard error if the law will be compiled on first use."""
+    """Print one line on standard error if the law will be compiled on first use.
+
+    Parameters
+    ----------
+    enabled : bool
+        Whether to print at all.
+    """
     if enabled and not _law_cached():
         print("mrpquad: compiling the control law on first use (numba, about 15 s; cached "
               "afterwards)...", file=sys.stderr, flush=True)

@@ -30,43 +30,117 @@ from .errors import StateError
 
 @njit(cache=True, error_model="numpy")
 def dot(a, b):
-    """Inner product of two 3-tuples."""
+    """Inner product of two 3-tuples.
+
+    Parameters
+    ----------
+    a, b : tuple of 3 floats
+        The vectors.
+
+    Returns
+    -------
+    float
+    """
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @njit(cache=True, error_model="numpy")
 def cross(a, b):
-    """Cross product ``a x b`` of two 3-tuples (``[a]x b``)."""
+    """Cross product ``a x b`` of two 3-tuples (``[a]x b``).
+
+    Parameters
+    ----------
+    a, b : tuple of 3 floats
+        The vectors.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 @njit(cache=True, error_model="numpy")
 def add(a, b):
-    """``a + b`` for 3-tuples."""
+    """``a + b`` for 3-tuples.
+
+    Parameters
+    ----------
+    a, b : tuple of 3 floats
+        The vectors.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 @njit(cache=True, error_model="numpy")
 def sub(a, b):
-    """``a - b`` for 3-tuples."""
+    """``a - b`` for 3-tuples.
+
+    Parameters
+    ----------
+    a, b : tuple of 3 floats
+        The vectors.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 @njit(cache=True, error_model="numpy")
 def scale(s, a):
-    """``s * a`` for a scalar ``s`` and a 3-tuple ``a``."""
+    """``s * a`` for a scalar ``s`` and a 3-tuple ``a``.
+
+    Parameters
+    ----------
+    s : float
+        The scalar.
+    a : tuple of 3 floats
+        The vector.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return (s * a[0], s * a[1], s * a[2])
 
 
 @njit(cache=True, error_model="numpy")
 def axpy(s, a, b):
-    """``s * a + b`` for a scalar ``s`` and 3-tuples ``a``, ``b``."""
+    """``s * a + b`` for a scalar ``s`` and 3-tuples ``a``, ``b``.
+
+    Parameters
+    ----------
+    s : float
+        The scalar.
+    a, b : tuple of 3 floats
+        The vectors.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return (s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2])
 
 
 @njit(cache=True, error_model="numpy")
 def qmul(a, b):
-    """Hamilton product ``a ⊗ b`` of two scalar-first 4-tuples."""
+    """Hamilton product ``a ⊗ b`` of two scalar-first 4-tuples.
+
+    Parameters
+    ----------
+    a, b : tuple of 4 floats
+        Scalar-first quaternions.
+
+    Returns
+    -------
+    tuple of 4 floats
+    """
     return (
         a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
         a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
@@ -77,7 +151,17 @@ def qmul(a, b):
 
 @njit(cache=True, error_model="numpy")
 def qconj(a):
-    """Conjugate (inverse for unit norm) of a scalar-first quaternion 4-tuple."""
+    """Conjugate (inverse for unit norm) of a scalar-first quaternion 4-tuple.
+
+    Parameters
+    ----------
+    a : tuple of 4 floats
+        Scalar-first quaternion.
+
+    Returns
+    -------
+    tuple of 4 floats
+    """
     return (a[0], -a[1], -a[2], -a[3])
 
 
@@ -86,6 +170,17 @@ def qrot(q, v):
     """Rotate the 3-tuple ``v`` by the unit quaternion ``q``: ``R(q) v``.
 
     Uses ``v + 2 q0 (q_v x v) + 2 q_v x (q_v x v)`` (no matrix is formed).
+
+    Parameters
+    ----------
+    q : tuple of 4 floats
+        Unit quaternion, scalar first.
+    v : tuple of 3 floats
+        The vector.
+
+    Returns
+    -------
+    tuple of 3 floats
     """
     qv = (q[1], q[2], q[3])
     t = cross(qv, v)
@@ -99,7 +194,19 @@ def qrot(q, v):
 
 @njit(cache=True, error_model="numpy")
 def qrot_inv(q, v):
-    """Rotate ``v`` by the inverse of the unit quaternion ``q``: ``R(q)^T v``."""
+    """Rotate ``v`` by the inverse of the unit quaternion ``q``: ``R(q)^T v``.
+
+    Parameters
+    ----------
+    q : tuple of 4 floats
+        Unit quaternion, scalar first.
+    v : tuple of 3 floats
+        The vector.
+
+    Returns
+    -------
+    tuple of 3 floats
+    """
     return qrot(qconj(q), v)
 
 
@@ -108,6 +215,18 @@ def mrp_rate(theta, w):
     """MRP kinematics, eq (3): ``theta' = T(theta) w`` without forming ``T``.
 
     ``T(theta) w = ((1 - |theta|^2) w + 2 theta x w + 2 theta (theta' w)) / 4``.
+
+    Parameters
+    ----------
+    theta : tuple of 3 floats
+        The MRP.
+    w : tuple of 3 floats
+        Body angular velocity (rad/s).
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``theta'``.
     """
     n2 = dot(theta, theta)
     c = cross(theta, w)
@@ -124,6 +243,17 @@ def mrp_of_quat(q, h):
     """MRP of the quaternion ``q`` in the set ``h`` (+1 original eq 1a, -1 shadow eq 1b).
 
     ``theta = h q_v / (1 + h q0)``; singular where ``h q0 = -1``.
+
+    Parameters
+    ----------
+    q : tuple of 4 floats
+        Quaternion, scalar first.
+    h : float
+        +1 original set, -1 shadow set.
+
+    Returns
+    -------
+    tuple of 3 floats
     """
     d = 1.0 + h * q[0]
     return (h * q[1] / d, h * q[2] / d, h * q[3] / d)
@@ -146,6 +276,19 @@ def _as_vec(a, n: int, what: str) -> np.ndarray:
 def check_unit_quaternion(q, what: str = "quaternion", tol: float = 1e-6) -> np.ndarray:
     """Return ``q`` as an array after checking it is finite with ``| |q| - 1 | <= tol``.
 
+    Parameters
+    ----------
+    q : array_like
+        The quaternion.
+    what : str
+        Its name in the error message.
+    tol : float
+        Accepted | |q| - 1 |.
+
+    Returns
+    -------
+    (4,) ndarray
+
     Raises
     ------
     StateError
@@ -159,35 +302,97 @@ def check_unit_quaternion(q, what: str = "quaternion", tol: float = 1e-6) -> np.
 
 
 def skew(v) -> np.ndarray:
-    """The matrix ``[v]x`` with ``[v]x s = v x s``."""
+    """The matrix ``[v]x`` with ``[v]x s = v x s``.
+
+    Parameters
+    ----------
+    v : (3,) array_like
+        The vector.
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     x, y, z = np.asarray(v, dtype=float)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def vee(m) -> np.ndarray:
-    """Inverse of :func:`skew` (reads the skew-symmetric part of ``m``)."""
+    """Inverse of :func:`skew` (reads the skew-symmetric part of ``m``).
+
+    Parameters
+    ----------
+    m : (3, 3) array_like
+        The matrix.
+
+    Returns
+    -------
+    (3,) ndarray
+    """
     m = np.asarray(m, dtype=float)
     return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
 
 
 def quat_multiply(a, b) -> np.ndarray:
-    """Hamilton product ``a ⊗ b`` of scalar-first quaternions."""
+    """Hamilton product ``a ⊗ b`` of scalar-first quaternions.
+
+    Parameters
+    ----------
+    a, b : (4,) array_like
+        Scalar-first quaternions.
+
+    Returns
+    -------
+    (4,) ndarray
+    """
     return np.array(qmul(tuple(map(float, a)), tuple(map(float, b))))
 
 
 def quat_conjugate(q) -> np.ndarray:
-    """Conjugate of a scalar-first quaternion."""
+    """Conjugate of a scalar-first quaternion.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Scalar-first quaternion.
+
+    Returns
+    -------
+    (4,) ndarray
+    """
     q = np.asarray(q, dtype=float)
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
 def quat_rotate(q, v) -> np.ndarray:
-    """``R(q) v`` for a unit quaternion ``q`` (kernel :func:`qrot`)."""
+    """``R(q) v`` for a unit quaternion ``q`` (kernel :func:`qrot`).
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Unit quaternion, scalar first.
+    v : (3,) array_like
+        The vector.
+
+    Returns
+    -------
+    (3,) ndarray
+    """
     return np.array(qrot(tuple(map(float, q)), tuple(map(float, v))))
 
 
 def quat_to_matrix(q) -> np.ndarray:
-    """Rotation matrix ``R(q)`` (body -> inertial) of a unit quaternion; columns ``R e_i``."""
+    """Rotation matrix ``R(q)`` (body -> inertial) of a unit quaternion; columns ``R e_i``.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Unit quaternion, scalar first.
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     qt = tuple(map(float, check_unit_quaternion(q)))
     return np.column_stack([qrot(qt, e) for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0),
                                                   (0.0, 0.0, 1.0))])
@@ -203,6 +408,11 @@ def matrix_to_quat(rot, q_prev=None) -> np.ndarray:
     q_prev : (4,) array_like, optional
         If given, the sign of the result is chosen continuous with ``q_prev``
         (``q . q_prev >= 0``) -- the quaternion lift used when an attitude arrives as a matrix.
+
+    Returns
+    -------
+    (4,) ndarray
+        Unit quaternion, scalar first.
     """
     r = np.asarray(rot, dtype=float)
     if r.shape != (3, 3) or not np.all(np.isfinite(r)):
@@ -238,6 +448,17 @@ def mrp_from_quat(q, h: int = 1) -> np.ndarray:
     """MRP of ``q`` in the original (``h = +1``, eq 1a) or shadow (``h = -1``, eq 1b) set.
 
     ``h = 0`` picks the set with ``|theta| <= 1`` (the shortest rotation).
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Unit quaternion, scalar first.
+    h : {+1, -1, 0}
+        The MRP set (0: the shortest).
+
+    Returns
+    -------
+    (3,) ndarray
     """
     qa = check_unit_quaternion(q)
     if h == 0:
@@ -250,14 +471,34 @@ def mrp_from_quat(q, h: int = 1) -> np.ndarray:
 
 
 def quat_from_mrp(theta) -> np.ndarray:
-    """Unit quaternion of an MRP: ``q = ((1 - |theta|^2), 2 theta) / (1 + |theta|^2)``."""
+    """Unit quaternion of an MRP: ``q = ((1 - |theta|^2), 2 theta) / (1 + |theta|^2)``.
+
+    Parameters
+    ----------
+    theta : (3,) array_like
+        The MRP.
+
+    Returns
+    -------
+    (4,) ndarray
+    """
     th = _as_vec(theta, 3, "MRP")
     n2 = th @ th
     return np.concatenate([[1.0 - n2], 2.0 * th]) / (1.0 + n2)
 
 
 def shadow_mrp(theta) -> np.ndarray:
-    """Shadow map Upsilon, eq (2): ``theta -> -theta / |theta|^2`` (same rotation)."""
+    """Shadow map Upsilon, eq (2): ``theta -> -theta / |theta|^2`` (same rotation).
+
+    Parameters
+    ----------
+    theta : (3,) array_like
+        The MRP, not zero.
+
+    Returns
+    -------
+    (3,) ndarray
+    """
     th = _as_vec(theta, 3, "MRP")
     n2 = th @ th
     if n2 == 0.0:
@@ -266,7 +507,17 @@ def shadow_mrp(theta) -> np.ndarray:
 
 
 def mrp_kinematics_matrix(theta) -> np.ndarray:
-    """``T(theta)`` of eq (3), with ``theta' = T(theta) w`` for body-frame ``w``."""
+    """``T(theta)`` of eq (3), with ``theta' = T(theta) w`` for body-frame ``w``.
+
+    Parameters
+    ----------
+    theta : (3,) array_like
+        The MRP.
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     th = _as_vec(theta, 3, "MRP")
     return 0.25 * ((1.0 - th @ th) * np.eye(3) + 2.0 * skew(th) + 2.0 * np.outer(th, th))
 
@@ -276,6 +527,15 @@ def mrp_to_matrix(theta) -> np.ndarray:
 
     ``R = I + (8 [theta]x^2 + 4 (1 - |theta|^2) [theta]x) / (1 + |theta|^2)^2``: the printed
     eq (4) has the opposite sign on the linear term, i.e. its transpose.
+
+    Parameters
+    ----------
+    theta : (3,) array_like
+        The MRP.
+
+    Returns
+    -------
+    (3, 3) ndarray
     """
     th = _as_vec(theta, 3, "MRP")
     n2 = th @ th
@@ -316,7 +576,18 @@ def quat_scalar_last(q) -> np.ndarray:
 
 
 def quat_scalar_first(q) -> np.ndarray:
-    """Inverse of :func:`quat_scalar_last`: scalar-last ``(x, y, z, w)`` -> ``(w, x, y, z)``."""
+    """Inverse of :func:`quat_scalar_last`: scalar-last ``(x, y, z, w)`` -> ``(w, x, y, z)``.
+
+    Parameters
+    ----------
+    q : (4,) or (N, 4) array_like
+        Scalar-last quaternion(s).
+
+    Returns
+    -------
+    ndarray
+        Scalar first, same shape.
+    """
     arr = _quat_array(q, "q (scalar last)")
     return np.concatenate([arr[..., 3:], arr[..., :3]], axis=-1)
 
@@ -327,13 +598,32 @@ def quat_from_rotation(rot) -> np.ndarray:
     The sign is scipy's (its canonical choice is not continuous in time; lift it against the
     previous sample where continuity matters -- :class:`~mrpquad_ctrl.HybridController`
     does that itself).
+
+    Parameters
+    ----------
+    rot : scipy.spatial.transform.Rotation
+        One rotation or a stack.
+
+    Returns
+    -------
+    (4,) or (N, 4) ndarray
     """
     return quat_scalar_first(rot.as_quat())
 
 
 def quat_to_rotation(q):
     """``scipy.spatial.transform.Rotation`` of scalar-first unit quaternion(s) (checked to
-    1e-6 of unit norm, not silently normalised)."""
+    1e-6 of unit norm, not silently normalised).
+
+    Parameters
+    ----------
+    q : (4,) or (N, 4) array_like
+        Scalar-first unit quaternion(s).
+
+    Returns
+    -------
+    scipy.spatial.transform.Rotation
+    """
     from scipy.spatial.transform import Rotation
 
     arr = _quat_array(q, "q (scalar first)")

@@ -1,4 +1,15 @@
-"""Named simulation scenarios: a reference, controller parameters, an initial state, a horizon.
+"""The scenarios: one library, read by every command (``simulate``, ``compare``, ``sweep``,
+``cosim``) and every campaign.
+
+A scenario is a reference, controller parameters, a horizon, a plant and a *distribution* of
+initial states, written as data in ``mrpquad_ctrl/scenario_library.toml`` (its header
+documents every field; ``mrpquad compare --list`` or ``mrpquad simulate --list`` prints the
+library). :func:`get_scenario` resolves a name to a :class:`Scenario`;
+:meth:`Scenario.draw` draws one run's initial state (and measurement-noise key) from a
+``numpy.random.SeedSequence`` child, so a campaign run depends only on its own child -- never
+on how runs are chunked. A single run (``mrpquad simulate``, :attr:`Scenario.x0`) flies run 0
+of seed 0 -- the start ``mrpquad compare --seed 0`` flies; for the deterministic scenarios
+(``paper``, ``hover``, ``figure8`` ...) that is simply the scenario's start.
 
 ``paper``
     Section VI of the paper: the trajectory of eqs (45)-(46), the paper's gains and model,
@@ -15,8 +26,12 @@
     12 s period, yaw oscillating +-0.5 rad), starting at rest at the origin, level, yaw 0;
     36 s (three laps).
 
+and the recovery and campaign cases (``upside_down``, ``beyond_180``, ``tumbling``,
+``aggressive``, ``noisy``, ``global``, ``realistic_<vehicle>``) described in the file.
+
 Every scenario's trajectory is built with the controller's ``M_p, M_v, g`` so Assumption 1 is
-checked for the gains it is flown with.
+checked for the gains it is flown with. A library of one's own (same schema) is read with
+``get_scenario(name, library=path)``.
 
 A scenario can be flown on another vehicle and plant (:class:`PlantChoice`): the rigid body of
 eq (6) with a preset's mass and inertia (``"ideal"``), or the realistic plant of
@@ -29,15 +44,19 @@ the preset's ``m, J`` and either the paper's gains or the preset's recommended o
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+import tomllib
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from .errors import ParameterError, ScenarioError
 from .params import ControllerParams
+from .signals import N_STATE
 from .simulate import initial_state
-from .trajectory import FigureEight, Hover, PaperTrajectory, Trajectory
+from .trajectory import Trajectory, make_trajectory
 from .vehicles import Vehicle, list_vehicles, load_vehicle
 
 __all__ = [
@@ -48,10 +67,12 @@ __all__ = [
     "SCENARIOS",
     "PlantChoice",
     "Scenario",
+    "draw_initial_states",
     "figure8_scenario",
     "get_scenario",
     "hover_scenario",
     "paper_scenario",
+    "scenario_names",
     "vehicle_gains",
 ]
 
@@ -69,117 +90,347 @@ PAPER_INITIAL_STATE: np.ndarray = _frozen(initial_state(yaw=1.5 * math.pi))
 PAPER_INITIAL_STATE_DESCRIPTION = (
     "at rest at the origin, level, yaw 3π/2 (the paper gives only the initial yaw)")
 
+_FILE = "scenario_library.toml"
+
+
+@cache
+def _table(library: str | None = None) -> dict:
+    """The parsed library file (the packaged one, or the TOML file ``library``)."""
+    try:
+        if library is None:
+            with resources.files("mrpquad_ctrl").joinpath(_FILE).open("rb") as f:
+                return tomllib.load(f)
+        with open(library, "rb") as f:
+            return tomllib.load(f)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read the scenario library {library}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario library {library or _FILE} is not valid TOML: "
+                            f"{exc}") from None
+
+
+def _library_key(library) -> str | None:
+    return None if library is None else str(Path(library))
+
+
+def scenario_names(library: str | Path | None = None) -> tuple[str, ...]:
+    """Scenario names of the library, in file order.
+
+    Parameters
+    ----------
+    library : str or Path, optional
+        A TOML file of the library's schema; default the packaged
+        ``mrpquad_ctrl/scenario_library.toml``.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(_table(_library_key(library)))
+
 
 @dataclass(frozen=True)
 class Scenario:
-    """A simulation case.
+    """A scenario of the library (see the library file's header for the fields).
 
     Attributes
     ----------
     name : str
-    trajectory : Trajectory
-    params : ControllerParams
-    x0 : (13,) read-only array
-        Initial plant state ``p, v, q, w``.
-    t_final : float
-        Horizon (s).
-    initial_state_description : str
-        One sentence describing ``x0`` (recorded in run reports).
+        Library name.
     description : str
         One line describing the case.
+    trajectory : Trajectory
+        The reference, built with ``params``' ``M_p, M_v, g``.
+    params : ControllerParams
+        Gains and model it is flown with.
+    t_final : float
+        Horizon (s).
+    plant : str
+        ``"rigid"`` (eq 6; the compiled batch path of campaigns) or
+        ``"realistic:<vehicle>"``.
+    initial : dict
+        The initial-state distribution (the ``[<name>.initial]`` table).
+    noise_std : (13,) array or None
+        Standard deviations of seeded measurement noise per state component.
+    mrp_set : {None, +1, -1}
+        Initial MRP set of the hybrid memory (``initial.mrp_set``); None: the shortest set.
+    x0 : (13,) read-only array
+        The start of a single run: run 0 of seed 0 of the distribution (:meth:`draw`).
+    initial_state_description : str
+        One sentence describing ``x0`` (recorded in run reports).
+    noise_key : int
+        The measurement-noise key of that single run (used where ``noise_std`` is set).
     """
 
     name: str
+    description: str
     trajectory: Trajectory
     params: ControllerParams
-    x0: np.ndarray
     t_final: float
-    initial_state_description: str
-    description: str
+    plant: str
+    initial: dict = field(repr=False)
+    noise_std: np.ndarray | None = None
+    mrp_set: int | None = None
+    x0: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    initial_state_description: str = ""
+    noise_key: int = field(default=0, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.x0 is None:
+            x0, key = self.draw(_SINGLE_RUN)
+            object.__setattr__(self, "x0", _frozen(x0))
+            object.__setattr__(self, "noise_key", int(key))
+        if not self.initial_state_description:
+            object.__setattr__(self, "initial_state_description",
+                               _describe(self.initial))
+
+    @property
+    def vehicle(self) -> str | None:
+        """The vehicle of a realistic plant, else None."""
+        return self.plant.split(":", 1)[1] if self.plant.startswith("realistic:") else None
+
+    def draw(self, seed: np.random.SeedSequence) -> tuple[np.ndarray, np.uint64]:
+        """One run's initial state and noise key from its own seed sequence child.
+
+        Parameters
+        ----------
+        seed : numpy.random.SeedSequence
+            The run's child (``SeedSequence(s).spawn(runs)[i]`` for run ``i`` of seed ``s``).
+
+        Returns
+        -------
+        x0 : (13,) ndarray
+            Initial plant state ``p, v, q, w``.
+        key : numpy.uint64
+            The run's measurement-noise key.
+        """
+        rng = np.random.default_rng(seed)
+        x0 = _draw_state(self.initial, self.trajectory, rng)
+        key = rng.integers(0, np.iinfo(np.int64).max, dtype=np.int64).astype(np.uint64)
+        return x0, key
 
     def as_tuple(self) -> tuple[Trajectory, ControllerParams, np.ndarray, float]:
-        """``(trajectory, params, x0, t_final)``."""
+        """``(trajectory, params, x0, t_final)``.
+
+        Returns
+        -------
+        tuple
+        """
         return self.trajectory, self.params, self.x0, self.t_final
 
 
-def _traj(cls, prm: ControllerParams, **kw) -> Trajectory:
-    return cls(M_p=prm.M_p, M_v=prm.M_v, g=prm.g, **kw)
+#: The seed child of a single run: run 0 of seed 0.
+_SINGLE_RUN = np.random.SeedSequence(0).spawn(1)[0]
 
 
-def _paper(prm: ControllerParams | None = None) -> Scenario:
-    prm = prm or ControllerParams()
-    return Scenario("paper", _traj(PaperTrajectory, prm), prm, PAPER_INITIAL_STATE, 60.0,
-                    PAPER_INITIAL_STATE_DESCRIPTION,
-                    "Section VI of the paper: circle r = 2 m, f = 1/20 Hz, "
-                    "z = 2.5 - 2 cos(2π t/10), ψ_d = 2π t/90 (eqs 45-46), 60 s")
+def _describe(spec: dict) -> str:
+    """The initial-state table in words (when the file gives no ``initial_description``)."""
+    parts = [f"{k} = {v}" for k, v in spec.items()]
+    return "start drawn from: " + (", ".join(parts) if parts else "the defaults")
 
 
-def _hover(prm: ControllerParams | None = None) -> Scenario:
-    prm = prm or ControllerParams()
-    x0 = _frozen(initial_state(p=(1.0, -1.0, 0.5), yaw=0.5 * math.pi))
-    return Scenario("hover", _traj(Hover, prm, position=(0.0, 0.0, 1.0), yaw=0.0), prm, x0,
-                    20.0, "at rest at (1, -1, 0.5) m, level, yaw π/2",
-                    "hover at (0, 0, 1) m with reference yaw 0, 20 s")
+def _ball(rng: np.random.Generator, radius: float) -> np.ndarray:
+    """Uniform in the 3-D ball of ``radius``."""
+    d = rng.normal(size=3)
+    return radius * rng.uniform() ** (1.0 / 3.0) * d / np.linalg.norm(d)
 
 
-def _figure8(prm: ControllerParams | None = None) -> Scenario:
-    prm = prm or ControllerParams()
-    x0 = _frozen(initial_state())
-    return Scenario("figure8", _traj(FigureEight, prm), prm, x0, 36.0,
-                    "at rest at the origin, level, yaw 0",
-                    "horizontal figure-eight 1.5 m x 1 m at 1.5 m, period 12 s, "
-                    "yaw ±0.5 rad, 36 s")
+def _axis_angle_quat(axis, angle: float) -> np.ndarray:
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    return np.r_[math.cos(angle / 2.0), math.sin(angle / 2.0) * a]
 
 
-#: Registry name -> factory of a fresh :class:`Scenario` (optional argument: the controller
-#: parameters, default the paper's).
-SCENARIOS: dict[str, Callable[..., Scenario]] = {
-    "paper": _paper,
-    "hover": _hover,
-    "figure8": _figure8,
-}
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    from .rotations import quat_multiply
+    return np.asarray(quat_multiply(a, b), dtype=float)
 
 
-def get_scenario(name: str, params: ControllerParams | None = None) -> Scenario:
-    """The registered scenario ``name``.
+def _draw_state(spec: dict, traj: Trajectory, rng: np.random.Generator) -> np.ndarray:
+    r0 = traj.sample(0.0)
+    qr = r0[15:19]
+    pos = spec.get("position", "reference")
+    p = r0[0:3].copy() if pos == "reference" else np.asarray(pos, dtype=float)
+    if spec.get("position_std", 0.0):
+        p = p + spec["position_std"] * rng.normal(size=3)
+    vel = spec.get("velocity", [0.0, 0.0, 0.0])
+    v = r0[3:6].copy() if vel == "reference" else np.asarray(vel, dtype=float)
+    if spec.get("velocity_max", 0.0):
+        v = v + _ball(rng, spec["velocity_max"])
+    att = spec.get("attitude", "level")
+    axis = None
+    if att == "paper":
+        q = np.array(PAPER_INITIAL_STATE[6:10])
+    elif att == "level":
+        q = _qmul(qr, _axis_angle_quat((0.0, 0.0, 1.0), math.radians(spec.get("yaw_deg", 0.0))))
+    elif att == "uniform":
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+    elif att == "axis_angle":
+        ax = spec.get("axis", "horizontal_random")
+        if ax == "horizontal_random":
+            phi = rng.uniform(0.0, 2.0 * math.pi)
+            ax = (math.cos(phi), math.sin(phi), 0.0)
+        axis = np.asarray(ax, dtype=float) / np.linalg.norm(ax)
+        q = _qmul(qr, _axis_angle_quat(axis, math.radians(spec["angle_deg"])))
+    else:
+        raise ScenarioError(f"unknown attitude kind {att!r}")
+    rate = spec.get("rate", [0.0, 0.0, 0.0])
+    if rate == "outward":  # spin about the error axis, increasing the error angle
+        if axis is None:
+            raise ScenarioError("rate = 'outward' needs attitude = 'axis_angle'")
+        w = spec["rate_norm"] * axis
+    else:
+        w = np.asarray(rate, dtype=float)
+    if spec.get("rate_max", 0.0):
+        w = w + _ball(rng, spec["rate_max"])
+    x = np.concatenate([p, v, q, w])
+    assert x.shape == (N_STATE,)
+    return x
+
+
+def _trajectory(entry: dict, prm: ControllerParams) -> Trajectory:
+    kw = dict(entry.get("trajectory_args", {}))
+    base = {"M_p": prm.M_p, "M_v": prm.M_v, "g": prm.g}
+    traj = make_trajectory(entry["trajectory"], **kw, **base)
+    frac = entry.get("accel_fraction")
+    if frac is not None:  # scale the circle frequency: r^2 W^4 = (frac bound)^2 - (A Wz^2)^2
+        if entry["trajectory"] != "paper":
+            raise ScenarioError("accel_fraction applies to the paper trajectory only")
+        target = frac * prm.accel_bound
+        zpart = traj.z_amp * (2.0 * math.pi * traj.f_z) ** 2
+        W = ((target ** 2 - zpart ** 2) ** 0.5 / traj.radius) ** 0.5
+        traj = make_trajectory("paper", **kw, f=W / (2.0 * math.pi), **base)
+    return traj
+
+
+@cache
+def _library_scenario(name: str, library: str | None) -> Scenario:
+    return _build(name, library, None)
+
+
+def _build(name: str, library: str | None, params: ControllerParams | None) -> Scenario:
+    table = _table(library)
+    if not isinstance(name, str) or name not in table:
+        raise ScenarioError(f"unknown scenario {name!r}; the library has (valid names): "
+                            f"{', '.join(table)}")
+    e = table[name]
+    plant = e.get("plant", "rigid")
+    if params is not None:
+        prm = params
+    elif plant.startswith("realistic:"):
+        prm = ControllerParams.for_vehicle(plant.split(":", 1)[1])
+    elif plant == "rigid":
+        prm = ControllerParams()
+    else:
+        raise ScenarioError(f"scenario {name!r}: unknown plant {plant!r}")
+    if not (plant == "rigid" or plant.startswith("realistic:")):
+        raise ScenarioError(f"scenario {name!r}: unknown plant {plant!r}")
+    ns = e.get("noise_std")
+    noise = None
+    if ns is not None:
+        sp, sv, sq, sw = (float(s) for s in ns)
+        noise = np.array([sp] * 3 + [sv] * 3 + [sq] * 4 + [sw] * 3)
+    initial = dict(e.get("initial", {}))
+    h0 = initial.get("mrp_set")
+    if h0 not in (None, 1, -1):
+        raise ScenarioError(f"scenario {name!r}: initial.mrp_set must be 1 or -1, got {h0!r}")
+    return Scenario(name, e["description"], _trajectory(e, prm), prm, float(e["t_final"]),
+                    plant, initial, noise, h0,
+                    initial_state_description=e.get("initial_description", ""))
+
+
+def get_scenario(name: str, params: ControllerParams | None = None, *,
+                 library: str | Path | None = None) -> Scenario:
+    """The library scenario ``name`` (the one way every command and campaign resolves one).
 
     Parameters
     ----------
     name : str
-        A key of :data:`SCENARIOS`.
+        A :func:`scenario_names` entry.
     params : ControllerParams, optional
         Controller parameters to fly it with (the trajectory is built with their ``M_p, M_v,
-        g``); default the paper's.
+        g``); default the scenario's own (the paper's on the rigid plant, the preset's
+        recommended ones on a realistic plant).
+    library : str or Path, optional
+        A TOML file of the library's schema instead of the packaged library.
+
+    Returns
+    -------
+    Scenario
 
     Raises
     ------
     ScenarioError
-        If ``name`` is unknown (a ``ValueError``); the message lists the valid names.
+        If ``name`` is unknown (a ``ValueError``; the message lists the valid names) or the
+        entry is malformed.
     """
-    try:
-        factory = SCENARIOS[name]
-    except (KeyError, TypeError):
-        raise ScenarioError(f"unknown scenario {name!r}; valid names: "
-                         f"{', '.join(SCENARIOS)}") from None
-    return factory(params)
+    key = _library_key(library)
+    if params is None:
+        if not isinstance(name, str):
+            raise ScenarioError(f"unknown scenario {name!r}; the library has (valid names): "
+                                f"{', '.join(_table(key))}")
+        return _library_scenario(name, key)
+    return _build(name, key, params)
+
+
+def draw_initial_states(sc: Scenario, seeds: list[np.random.SeedSequence]
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Initial states and noise keys of a campaign, one per seed child.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    seeds : list of numpy.random.SeedSequence
+        One child per run.
+
+    Returns
+    -------
+    X0 : (N, 13) ndarray
+        Initial states.
+    keys : (N,) uint64 ndarray
+        Measurement-noise keys.
+    """
+    draws = [sc.draw(s) for s in seeds]
+    return (np.array([d[0] for d in draws]).reshape(len(seeds), N_STATE),
+            np.array([d[1] for d in draws], dtype=np.uint64))
+
+
+#: The library's scenario names, in file order (:func:`scenario_names`).
+SCENARIOS: tuple[str, ...] = scenario_names()
 
 
 def paper_scenario() -> tuple[Trajectory, ControllerParams, np.ndarray, float]:
     """The paper's Section VI case: ``(trajectory, params, x0, t_final=60.0)``.
 
     ``x0`` is :data:`PAPER_INITIAL_STATE` (at rest at the origin, level, yaw 3 pi/2).
+
+    Returns
+    -------
+    tuple
     """
-    return _paper().as_tuple()
+    return get_scenario("paper").as_tuple()
 
 
 def hover_scenario() -> tuple[Trajectory, ControllerParams, np.ndarray, float]:
-    """The ``hover`` case as ``(trajectory, params, x0, t_final)``."""
-    return _hover().as_tuple()
+    """The ``hover`` case as ``(trajectory, params, x0, t_final)``.
+
+    Returns
+    -------
+    tuple
+    """
+    return get_scenario("hover").as_tuple()
 
 
 def figure8_scenario() -> tuple[Trajectory, ControllerParams, np.ndarray, float]:
-    """The ``figure8`` case as ``(trajectory, params, x0, t_final)``."""
-    return _figure8().as_tuple()
+    """The ``figure8`` case as ``(trajectory, params, x0, t_final)``.
+
+    Returns
+    -------
+    tuple
+    """
+    return get_scenario("figure8").as_tuple()
 
 
 # --------------------------------------------------------------------------------------------
@@ -218,13 +469,31 @@ def vehicle_gains(vehicle: str, gains: str = "vehicle") -> ControllerParams:
         raise ParameterError(f"gains must be one of {GAIN_SETS}, got {gains!r}")
     v = load_vehicle(vehicle)
     if gains == "vehicle":
-        return v.controller_params()
+        return ControllerParams.for_vehicle(v)
     return ControllerParams().replace(m=v.mass, J=v.inertia_matrix)
 
 
 def _has_rotor_model(v: Vehicle) -> bool:
     """A finite rotor speed limit and a rotor lag: what the realistic plant is built from."""
     return math.isfinite(v.speed_max) and v.tau_m > 0.0
+
+
+def for_ideal_plant(params: ControllerParams) -> ControllerParams:
+    """``params`` for the ideal rigid body of eq (6): no drag and no rotors, so without the
+    drag feed-forward (D12) and the rotor-lag compensation (D13) that a vehicle's drag and
+    rotor model give (they would compensate a drag and a lag that plant does not have).
+
+    Parameters
+    ----------
+    params : ControllerParams
+        Any gains.
+
+    Returns
+    -------
+    ControllerParams
+        The same with ``drag_lin = drag_quad = (0, 0, 0)`` and ``tau_c = 0``.
+    """
+    return params.replace(drag_lin=(0.0, 0.0, 0.0), drag_quad=(0.0, 0.0, 0.0), tau_c=0.0)
 
 
 @dataclass(frozen=True)
@@ -289,8 +558,23 @@ class PlantChoice:
         return RotorcraftParams.from_vehicle(self.vehicle)
 
     def controller_params(self, gains: str = "vehicle") -> ControllerParams:
-        """:func:`vehicle_gains` of this vehicle."""
-        return vehicle_gains(self.vehicle, gains)
+        """:func:`vehicle_gains` of this vehicle; on the ideal plant, which has no drag and
+        no rotors, :func:`for_ideal_plant` of them (no drag feed-forward, no rotor-lag
+        compensation).
+
+        Parameters
+        ----------
+        gains : {"paper", "vehicle"}
+            The gain set.
+
+        Returns
+        -------
+        ControllerParams
+        """
+        prm = vehicle_gains(self.vehicle, gains)
+        if self.kind == "ideal":
+            prm = for_ideal_plant(prm)
+        return prm
 
     def plant(self, noise_params=None):
         """A new plant block (python-control, named ``"plant"``).
@@ -299,6 +583,10 @@ class PlantChoice:
         ----------
         noise_params : mrpquad_models.realistic.NoiseParams, optional
             Noise levels of the seeded noise (default :class:`NoiseParams`' figures).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
         """
         if self.kind == "ideal":
             from mrpquad_models import quadrotor_iosys
@@ -312,7 +600,17 @@ class PlantChoice:
 
     def initial_state(self, x13) -> np.ndarray:
         """The plant's initial state for a rigid-body state ``p, v, q, w`` (13): the realistic
-        plant adds its rotor speeds at hover (rad/s)."""
+        plant adds its rotor speeds at hover (rad/s).
+
+        Parameters
+        ----------
+        x13 : (13,) array_like
+            Rigid-body state ``p, v, q, w``.
+
+        Returns
+        -------
+        ndarray
+        """
         x13 = np.asarray(x13, dtype=float)
         if self.kind == "ideal":
             return x13.copy()
@@ -321,6 +619,11 @@ class PlantChoice:
         return realistic_initial_state(x13, self.rotorcraft_params)
 
     def to_dict(self) -> dict:
-        """JSON-friendly record (``kind, vehicle, noise, seed``)."""
+        """JSON-friendly record (``kind, vehicle, noise, seed``).
+
+        Returns
+        -------
+        dict
+        """
         return {"kind": self.kind, "vehicle": str(self.vehicle), "noise": self.noise,
                 "seed": self.seed}

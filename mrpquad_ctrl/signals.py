@@ -20,7 +20,20 @@ from __future__ import annotations
 
 
 def vector_names(name: str, n: int) -> list[str]:
-    """Return python-control style element names ``name[0] .. name[n-1]``."""
+    """Return python-control style element names ``name[0] .. name[n-1]``.
+
+    Parameters
+    ----------
+    name : str
+        Signal name.
+    n : int
+        Its size.
+
+    Returns
+    -------
+    list of str
+        ``name[0]`` .. ``name[n-1]``.
+    """
     return [f"{name}[{i}]" for i in range(n)]
 
 

@@ -18,40 +18,69 @@ plant, controller and reference -- and own the hybrid memory (the controller's `
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.integrate import solve_ivp
 
-from mrpquad_models.quadrotor import _output_kernel
+from mrpquad_models.quadrotor import PlantParams, _output_kernel, _rk4_kernel
 
 from .errors import ParameterError, StateError
-from .flow import closed_loop_model, closed_loop_rhs, flow_arc, plant_outputs
+from .flow import _Z0, closed_loop_model, closed_loop_rhs, flow_arc, plant_outputs
 from .hybrid import (
+    _M_H,
+    _M_NJ,
+    STEP_CAPPED,
+    STEP_JUMPED,
     HybridController,
+    JumpCheck,
     check_jump,
+    hybrid_step_kernel,
     jump_margin,
     jump_margin_kernel,
+    memory_array,
+    memory_from_array,
     shortest_set,
 )
 from .iosys import ClosedLoop
-from .law import LAW_SLICE, N_LAW_OUT, control_law_batch, control_law_fast
+from .law import (
+    LAW_SLICE,
+    N_LAW_OUT,
+    QUAT_TOL,
+    _input_status,
+    control_law_batch,
+    control_law_fast,
+)
 from .params import JUMP_RULES
 from .reference_tape import record_tape
 from .signals import INPUT_NAMES, N_STATE, STATE_SLICE
 
 _Q = STATE_SLICE["q"]
+#: The jump record of a controller that reports no V2 (a baseline): NaN values.
+_NO_CHECK = JumpCheck(True, *(float("nan"),) * 5)
 _TH = LAW_SLICE["theta_err"]
 
 
 @dataclass(frozen=True)
 class JumpEvent:
-    """One switch of the MRP set (or, under ``"v2_decrease"``, a refused one is not logged).
+    """One switch of the MRP set (under ``"v2_decrease"``, a refused one is not logged).
 
-    ``t`` is the switching time, ``j`` the jump counter after it, ``h_before``/``h_after``
-    the sets; V2 values as in :class:`~mrpquad_ctrl.hybrid.JumpCheck`.
+    Attributes
+    ----------
+    t : float
+        The switching time (s).
+    j : int
+        The jump counter after it.
+    h_before, h_after : int
+        The MRP sets before and after.
+    theta_norm : float
+        ``|theta_err|`` in the set before the switch.
+    V2_before, V2_after, V2_mrp_before, V2_mrp_after : float
+        As in :class:`~mrpquad_ctrl.hybrid.JumpCheck` (NaN for a controller without V2).
     """
 
     t: float
@@ -168,15 +197,37 @@ def initial_state(p=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), yaw: float = 0.0, q=None
     Raises
     ------
     StateError
-        Wrong sizes.
+        Wrong sizes, an entry (or ``yaw``) that is NaN or infinite, or a quaternion ``q``
+        that is not unit norm to within :data:`~mrpquad_ctrl.law.QUAT_TOL` (the message
+        names the argument).
     """
-    if q is None:
-        q = (np.cos(yaw / 2.0), 0.0, 0.0, np.sin(yaw / 2.0))
-    x = np.concatenate([np.asarray(p, float), np.asarray(v, float), np.asarray(q, float),
-                        np.asarray(w, float)])
-    if x.shape != (N_STATE,):
-        raise StateError(f"initial state must have {N_STATE} entries, got {x.shape}")
-    return x
+    from .law import QUAT_TOL
+
+    parts = {}
+    for name, val, size in (("p", p, 3), ("v", v, 3), ("q", q, 4), ("w", w, 3)):
+        if name == "q" and q is None:
+            try:
+                yaw_f = float(yaw)
+            except (TypeError, ValueError):
+                raise StateError(f"yaw must be a real number of radians, got {yaw!r}") from None
+            if not np.isfinite(yaw_f):
+                raise StateError(f"yaw must be finite, got {yaw!r}")
+            val = (np.cos(yaw_f / 2.0), 0.0, 0.0, np.sin(yaw_f / 2.0))
+        try:
+            a = np.asarray(val, dtype=float)
+        except (TypeError, ValueError):
+            raise StateError(f"{name} must be {size} real numbers, got {val!r}") from None
+        if a.shape != (size,):
+            raise StateError(f"{name} must have {size} entries, got shape {a.shape} "
+                             f"(initial state must have {N_STATE} entries)")
+        if not np.all(np.isfinite(a)):
+            raise StateError(f"{name} must be finite, got {a.tolist()}")
+        parts[name] = a
+    nq = float(np.linalg.norm(parts["q"]))
+    if abs(nq - 1.0) > QUAT_TOL:
+        raise StateError(f"q must be a unit quaternion (scalar first) to within {QUAT_TOL:g}, "
+                         f"got |q| = {nq:.12g}; normalise it")
+    return np.concatenate([parts["p"], parts["v"], parts["q"], parts["w"]])
 
 
 #: Upper bound on the samples / log rows of one run (memory: ~1 kB per row).
@@ -303,7 +354,7 @@ def _fast_dynamics(cl: ClosedLoop, pp, delta: float, rule: str):
 
     def margin(t, x, h):
         y = _output_kernel(np.ascontiguousarray(x, dtype=float))
-        return jump_margin_kernel(y, sample(float(t)), float(h), P, delta, paper, law_out,
+        return jump_margin_kernel(y, sample(float(t)), _Z0, float(h), P, delta, paper, law_out,
                                   scratch)
 
     return dynamics, margin
@@ -416,6 +467,12 @@ def simulate_hybrid(cl: ClosedLoop, x0, t_final: float, h0: int | None = None,
     >>> res.termination, len(res.jumps), res.t.size, res.solver
     ('t_final', 0, 201, 'compiled DOP853 (flow.flow_arc)')
     """
+    if cl.params.has_integral:
+        raise ParameterError(
+            "the continuous hybrid simulator integrates the plant's 13 states only; the "
+            "law's integral action (k_i > 0 or k_iw > 0, D11) has controller states, which "
+            "simulate_sampled (HybridController) carries: run simulate_sampled, or pass "
+            "params.replace(k_i=0.0, k_iw=0.0) for a continuous run without them")
     rtol, atol = _check_tol("rtol", rtol, False), _check_tol("atol", atol, True)
     pp, tape, solver = _flow_plan(cl, fast, method,
                                   np.ndim(rtol) == 0 and np.ndim(atol) == 0)
@@ -608,17 +665,212 @@ def _plant_stepper(plant, substeps: int):
     return step
 
 
+_U64 = np.uint64
+
+
+@njit(cache=True)
+def _normal(key, counter):  # pragma: no cover - jit
+    """Standard normal number from (key, counter): splitmix64 hashing + Box-Muller. A pure
+    function of its arguments, so a run's noise does not depend on threads or chunking."""
+    out = np.empty(2)
+    for j in range(2):
+        z = key + _U64(2 * counter + j + 1) * _U64(0x9E3779B97F4A7C15)
+        z = (z ^ (z >> _U64(30))) * _U64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> _U64(27))) * _U64(0x94D049BB133111EB)
+        z = z ^ (z >> _U64(31))
+        out[j] = (float(z >> _U64(11)) + 1.0) * (1.0 / 9007199254740992.0)
+    return math.sqrt(-2.0 * math.log(out[0])) * math.cos(2.0 * math.pi * out[1])
+
+
+@njit(cache=True)
+def _measure_noisy(x, k, noise_std, key, y):  # pragma: no cover - jit
+    """Rigid-body plant output (q normalised) of sample ``k`` into ``y``, plus seeded noise
+    ``noise_std`` (q re-normalised): the measurement of the compiled sampled loops (one run
+    here, the batch of :mod:`mrpquad_ctrl.campaigns.batch`)."""
+    y[:] = _output_kernel(x)
+    noisy = False
+    for c in range(N_STATE):
+        if noise_std[c] > 0.0:
+            y[c] += noise_std[c] * _normal(key, k * N_STATE + c)
+            noisy = True
+    if noisy:
+        n = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+        for c in range(6, 10):
+            y[c] /= n
+
+
+#: Outcomes of one call of :func:`_sampled_chunk`.
+_RUN_ON, _RUN_DONE, _RUN_BAD_INPUT, _RUN_BAD_LAW, _RUN_CAPPED, _RUN_PLANT = range(6)
+_LAW_H = LAW_SLICE["h"].start
+_LAW_TH = LAW_SLICE["theta_err"].start
+_LAW_V2 = LAW_SLICE["V2"].start
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _sampled_chunk(k0, k1, n, x, mem, R, P, delta, rule_code, max_jumps, stop_on_cap, dt,
+                   substeps, m, J, J_inv, g, k_norm, noise_std, noise_key, X, H, LAW,
+                   JINFO, JFLAG, MEAS, out):  # pragma: no cover - jit
+    """Samples ``k0 .. k1 - 1`` of the sampled-data loop of :func:`simulate_sampled`.
+
+    Per sample: measure (:func:`_measure_noisy`), validate the measurement and the reference
+    as the law's entry points do, one controller sample by :func:`hybrid_step_kernel` (the
+    one call of the law here: jump rule, at most one switch, law in the set in force), log,
+    then the plant's RK4 (:func:`mrpquad_models.quadrotor._rk4_kernel`) with ``T, tau``
+    held. ``x`` (state at ``t_k0``) and ``mem`` (hybrid memory) are carried in place.
+
+    Returns ``(code, k)``: ``_RUN_ON`` (chunk done), ``_RUN_DONE`` (sample ``n`` logged),
+    or the stop at sample ``k``: ``_RUN_BAD_INPUT`` / ``_RUN_BAD_LAW`` (the sample is
+    refused; the caller reproduces the law's message), ``_RUN_CAPPED`` (a due jump refused
+    by the cap, ``stop_on_cap``), ``_RUN_PLANT`` (the state after the step is not finite).
+    ``JINFO[k] = (theta_norm, V2, theta_err)`` of the set in force before a jump.
+    """
+    y2 = np.empty((1, N_STATE))
+    r2 = np.empty((1, R.shape[1]))
+    y = y2[0]
+    r = r2[0]
+    other = np.empty(out.size)
+    mem_out = np.empty(mem.size)
+    for k in range(k0, k1):
+        for i in range(x.size):
+            X[k, i] = x[i]
+        _measure_noisy(x, k, noise_std, noise_key, y)
+        for i in range(N_STATE):
+            MEAS[k, i] = y[i]
+        for i in range(r.size):
+            r[i] = R[k, i]
+        code, _row = _input_status(y2, r2, QUAT_TOL)
+        if code != 0:
+            return _RUN_BAD_INPUT, k
+        status, nrm = hybrid_step_kernel(y, r, k * dt, mem, P, delta, rule_code, max_jumps,
+                                         out, other, mem_out)
+        if status < 0:
+            return _RUN_BAD_LAW, k
+        app = other if status & STEP_JUMPED else out
+        for i in range(app.size):
+            LAW[k, i] = app[i]
+        H[k] = mem_out[_M_H]
+        if status & STEP_JUMPED:
+            JFLAG[k] = True
+            JINFO[k, 0] = nrm
+            JINFO[k, 1] = out[_LAW_V2]
+            JINFO[k, 2] = out[_LAW_TH]
+            JINFO[k, 3] = out[_LAW_TH + 1]
+            JINFO[k, 4] = out[_LAW_TH + 2]
+            JINFO[k, 5] = mem_out[_M_NJ]
+        for i in range(mem.size):
+            mem[i] = mem_out[i]
+        if status & STEP_CAPPED and stop_on_cap:
+            return _RUN_CAPPED, k
+        if k == n:
+            return _RUN_DONE, k
+        xn = _rk4_kernel(x, app[0], app[1], app[2], app[3], dt, substeps, m, J, J_inv, g,
+                         k_norm)
+        for i in range(x.size):
+            x[i] = xn[i]
+            if not np.isfinite(xn[i]):
+                return _RUN_PLANT, k
+    return _RUN_ON, k1 - 1
+
+
+def _compiled_sampled(cl: ClosedLoop, x: np.ndarray, n: int, dt: float, substeps: int,
+                      ctrl: HybridController, stop_on_cap: bool, max_jumps: int,
+                      progress, noise_std, noise_key: int) -> SimResult:
+    """:func:`simulate_sampled` of the rigid-body plant and a :class:`HybridController` as
+    one compiled loop (:func:`_sampled_chunk`), sliced for progress reports and Ctrl-C."""
+    pp = cl.plant.plant_params
+    ts = np.arange(n + 1) * dt
+    R = np.ascontiguousarray(cl.trajectory.sample_many(ts), dtype=float)
+    X = np.empty((n + 1, x.size))
+    MEAS = np.empty((n + 1, N_STATE))
+    H = np.empty(n + 1)
+    LAW = np.empty((n + 1, N_LAW_OUT))
+    JINFO = np.empty((n + 1, 6))
+    JFLAG = np.zeros(n + 1, dtype=np.bool_)
+    mem = memory_array(ctrl.memory, ctrl.start_set)
+    ns = np.zeros(N_STATE) if noise_std is None else np.ascontiguousarray(noise_std, float)
+    xc = np.array(x, dtype=float)
+    out = np.empty(N_LAW_OUT)
+    every = max(n // 100, 1)
+    k, code = 0, _RUN_ON
+    while code == _RUN_ON:
+        if progress is not None:
+            progress(float(ts[k]))
+        k1 = min(k + every, n + 1)
+        code, k = _sampled_chunk(
+            k, k1, n, xc, mem, R, ctrl.param_vector, float(ctrl.params.delta),
+            ctrl.rule_code, max_jumps, stop_on_cap, float(dt), int(substeps), float(pp.m),
+            pp.J, pp.J_inv, float(pp.g), float(pp.k_norm), ns, _U64(noise_key), X, H, LAW,
+            JINFO, JFLAG, MEAS, out)
+        k += 1
+    k -= 1  # the sample the loop stopped at
+    termination, message, last = "t_final", "", k
+    if code in (_RUN_BAD_INPUT, _RUN_BAD_LAW):
+        try:  # the same sample through the Python entry point: the law's own StateError
+            probe = HybridController(ctrl.params, jump_rule=ctrl.jump_rule)
+            probe.memory = memory_from_array(mem)
+            probe.update(ts[k], MEAS[k], R[k])
+            why = "control law output is not finite"
+        except StateError as exc:
+            if k == 0:
+                raise  # bad initial input is bad input, not a divergence
+            why = str(exc)
+        termination, last = "diverged", k - 1
+        message = f"diverged at t = {ts[k]:.6g} s: {why}"
+    elif code == _RUN_CAPPED:
+        termination = "jump_cap"
+        message = f"jump cap of {max_jumps} reached at t = {ts[k]:.6g} s"
+    elif code == _RUN_PLANT:
+        termination = "diverged"
+        message = f"diverged at t = {ts[k + 1]:.6g} s: the plant state is no longer finite"
+    reached = k if code in (_RUN_DONE, _RUN_CAPPED, _RUN_PLANT) else k - 1
+    ctrl.memory = memory_from_array(mem)
+    if ctrl.checks_assumption1 and not ctrl.assumption_warned and reached >= 0:
+        ctrl._warn_first_violation(ts[:reached + 1], R[:reached + 1])
+    jumps = []
+    for i in np.flatnonzero(JFLAG[:last + 1]):
+        th_a, b = JINFO[i, 2:5], LAW[i]
+        jumps.append(JumpEvent(
+            t=float(ts[i]), j=int(JINFO[i, 5]), h_before=-int(H[i]), h_after=int(H[i]),
+            theta_norm=float(JINFO[i, 0]), V2_before=float(JINFO[i, 1]),
+            V2_after=float(b[_LAW_V2]), V2_mrp_before=float(2.0 * np.log1p(th_a @ th_a)),
+            V2_mrp_after=float(2.0 * np.log1p(b[_TH] @ b[_TH]))))
+    sl = slice(0, last + 1)
+    jcount = np.cumsum(JFLAG[sl]).astype(int)
+    return SimResult("sampled", ts[sl], jcount, X[sl], H[sl], R[sl], LAW[sl], jumps,
+                     termination, dt, message=message)
+
+
+def _check_noise(noise_std) -> np.ndarray | None:
+    """``noise_std`` as a (13,) array of values >= 0 (or None), else ParameterError."""
+    if noise_std is None:
+        return None
+    ns = np.asarray(noise_std, dtype=float)
+    if ns.shape != (N_STATE,) or not np.all(np.isfinite(ns)) or not np.all(ns >= 0.0):
+        raise ParameterError(f"noise_std must be {N_STATE} finite values >= 0, "
+                             f"got {noise_std!r}")
+    return ns
+
+
 def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
                      substeps: int = 10, h0: int | None = None, jump_rule: str | None = None,
                      max_jumps: int = 100,
                      progress: Callable[[float], None] | None = None,
-                     controller=None) -> SimResult:
+                     controller=None, noise_std=None, noise_key: int = 0) -> SimResult:
     """Sampled-data simulation: controller at rate ``1/dt`` with zero-order hold.
 
-    At each sample ``t_k = k dt``: measure the plant outputs, sample the reference, call
-    :meth:`~mrpquad_ctrl.hybrid.HybridController.update` (the one implementation of a
-    controller sample: jump rule, at most one switch, law in the set in force), then advance
-    the plant over ``dt`` by ``substeps`` RK4 steps with ``T, tau`` held. Row ``k`` of the
+    At each sample ``t_k = k dt``: measure the plant outputs, sample the reference, run one
+    controller sample (:func:`~mrpquad_ctrl.hybrid.hybrid_step_kernel`, the one
+    implementation of a sample that :meth:`~mrpquad_ctrl.hybrid.HybridController.update`
+    also calls: jump rule, at most one switch, law in the set in force), then advance the
+    plant over ``dt`` by ``substeps`` RK4 steps with ``T, tau`` held.
+
+    With the rigid-body plant of :func:`mrpquad_models.quadrotor_iosys` and a
+    :class:`~mrpquad_ctrl.hybrid.HybridController` (the default) the whole run is one
+    compiled loop (measurement, input checks, step kernel, RK4, logging; sliced only to
+    report progress and honour Ctrl-C); the Assumption-1 check runs on the reference samples
+    of the run with :meth:`HybridController.update`'s rule (one warning, at the first
+    violating sample reached). Any other plant or controller object runs the same steps
+    sample by sample in Python through ``update`` (equal results, tested). Row ``k`` of the
     result holds the state at ``t_k`` and the law diagnostics whose ``T, tau`` were applied on
     ``[t_k, t_k + dt)``.
 
@@ -652,7 +904,17 @@ def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
         :class:`~mrpquad_ctrl.hybrid.HybridController` of ``cl.params``: anything with its
         ``update(t, x, r) -> HybridUpdate`` and ``n_jumps`` (e.g. the memoryless variant of
         :mod:`mrpquad_ctrl.studies.hysteresis`). It owns its memory and jump logic, so
-        ``h0`` and ``jump_rule`` must then be None and ``max_jumps`` is not used.
+        ``h0`` and ``jump_rule`` must then be None and ``max_jumps`` is not used (a jump
+        the controller's own cap refuses does not end the run). The baselines of
+        :mod:`mrpquad_ctrl.baselines` are such controllers (``res.law`` then holds their
+        flat output, in their own layout).
+    noise_std : (13,) array_like, optional
+        Standard deviation of additive measurement noise per state component (``q``
+        re-normalised), seeded by ``noise_key``: the noise of
+        :func:`mrpquad_ctrl.campaigns.batch.simulate_batch`, so a run equals the batch's run
+        with the same key. Rigid-body plant and :class:`HybridController` only.
+    noise_key : int
+        The noise's key (a pure function of key and sample index).
 
     Returns
     -------
@@ -690,11 +952,21 @@ def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
                              "controller=; leave them None")
     else:
         ctrl = controller
+    if (isinstance(getattr(cl.plant, "plant_params", None), PlantParams)
+            and type(ctrl).update is HybridController.update
+            and ctrl.step_kernel is hybrid_step_kernel):
+        return _compiled_sampled(cl, x, n, dt, substeps, ctrl, controller is None,
+                                 max_jumps if controller is None else
+                                 (-1 if ctrl.max_jumps is None else ctrl.max_jumps),
+                                 progress, _check_noise(noise_std), noise_key)
+    if noise_std is not None:
+        raise ParameterError("noise_std needs the compiled rigid-body plant "
+                             "(mrpquad_models.quadrotor_iosys) and a HybridController")
     ts = np.arange(n + 1) * dt
     R = cl.trajectory.sample_many(ts)
     X = np.empty((n + 1, x.size))
     H = np.empty(n + 1)
-    LAW = np.empty((n + 1, N_LAW_OUT))
+    LAW = np.empty((n + 1, getattr(ctrl, "n_out", N_LAW_OUT)))
     jumps: list[JumpEvent] = []
     termination, last, message = "t_final", n, ""
     every = max(n // 100, 1)
@@ -711,12 +983,12 @@ def simulate_sampled(cl: ClosedLoop, x0, t_final: float, dt: float = 0.01,
             message = f"diverged at t = {ts[k]:.6g} s: {exc}"
             break
         H[k], LAW[k] = u.mrp_set, u.law.flat
-        if u.capped:
+        if u.capped and controller is None:  # a passed controller's own cap just refuses
             termination, last = "jump_cap", k
             message = f"jump cap of {max_jumps} reached at t = {ts[k]:.6g} s"
             break
         if u.jumped:
-            chk = u.jump
+            chk = u.jump if u.jump is not None else _NO_CHECK
             jumps.append(JumpEvent(
                 t=float(ts[k]), j=ctrl.n_jumps, h_before=-u.mrp_set, h_after=u.mrp_set,
                 theta_norm=chk.theta_norm, V2_before=chk.V2_before, V2_after=chk.V2_after,

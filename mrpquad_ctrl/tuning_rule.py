@@ -22,8 +22,27 @@ decide how the gains move to another vehicle (numbers in the vehicle presets'
    72 ms, which flies where 6 + 3 diverges). The rule keeps the paper's ratio
    ``k_v = k_p / 2`` and ``k_p = min(6, 0.144 s / tau_m)``.
 
+3. **Integral action** (D11). The small-signal position loop with the force estimator is
+   ``s^3 + (k_p + k_v) s^2 + k_p s + k_i``, stable for ``k_i < k_p (k_p + k_v)`` (Routh);
+   the rule takes a quarter of that limit, ``k_i = k_p (k_p + k_v) / 4``, with the estimate
+   bounded by ``M_i = 1.5 m/s^2`` (a 3 m/s wind on the Hummingbird is about 1.4 m/s^2 of
+   drag). The share trades tracking against output disk margin (Crazyflie in RotorPy, 1 m
+   circle at 0.2 Hz and sampled multi-loop output disk margin, with rule 4: share 0.05 gives
+   0.024 m and 3.26 dB, 0.25 gives 0.003 m and 2.39 dB; SE3Control 0.0125 m, 0.60 dB). The
+   torque estimator stays off (``k_iw = 0``).
+4. **Rotor-lag compensation** (D13). ``tau_c = tau_m``: the law is evaluated at the state
+   and reference predicted one rotor time constant ahead. Measured (sampled multi-loop disk
+   margin at the plant input, Crazyflie, 72 ms): 0.41 dB / 2.7 deg without, 7.8 dB / 45.7
+   deg with. ``benchmarks/bench_flight.py`` flies the result beside lee_se3 and SE3Control.
+
 ``k_theta``, ``M_p``, ``M_v`` and ``delta`` stay the paper's (``k_theta`` is a rate, 1/s, and
 the saturation levels are accelerations, neither depends on the vehicle's size).
+
+This module is the rule's arithmetic only and imports no other project module but
+:mod:`mrpquad_ctrl.errors`: :meth:`ControllerParams.recommended
+<mrpquad_ctrl.params.ControllerParams.recommended>` applies it, and
+:meth:`ControllerParams.for_vehicle <mrpquad_ctrl.params.ControllerParams.for_vehicle>` applies
+it to a preset (params -> vehicles, params -> tuning_rule: one way, no import cycle).
 """
 
 from __future__ import annotations
@@ -33,12 +52,15 @@ import math
 import numpy as np
 
 from .errors import ParameterError
-from .params import ControllerParams
 
 #: Principal inertias of the paper's vehicle (Section VI), kg m^2.
 PAPER_INERTIA = (2.24e-3, 2.90e-3, 5.30e-3)
 #: Gain-lag product (k_p + k_v) tau_m kept from the paper's gains at a 24 ms rotor lag (s).
 GAIN_LAG_PRODUCT = 0.216
+#: Rule 3: k_i as a fraction of the small-signal Routh limit k_p (k_p + k_v).
+INTEGRAL_FRACTION = 0.25
+#: Rule 3: bound of the force-disturbance estimate (m/s^2).
+INTEGRAL_BOUND = 1.5
 
 
 def inertia_scale(inertia) -> float:
@@ -48,6 +70,11 @@ def inertia_scale(inertia) -> float:
     ----------
     inertia : (3, 3) or (3,) array_like
         Inertia tensor (kg m^2) or its diagonal; symmetric positive definite.
+
+    Returns
+    -------
+    float
+        ``s``.
     """
     J = np.array(inertia, dtype=float)
     if J.shape == (3,):
@@ -66,48 +93,19 @@ def position_gains(tau_m: float) -> tuple[float, float]:
 
     ``k_p = min(6, 0.144 / tau_m)``, ``k_v = k_p / 2`` (``tau_m = 0``: ideal actuators, the
     paper's 6 and 3).
+
+    Parameters
+    ----------
+    tau_m : float
+        Rotor time constant (s), >= 0.
+
+    Returns
+    -------
+    (float, float)
+        ``(k_p, k_v)``.
     """
     if isinstance(tau_m, bool) or not isinstance(tau_m, (int, float, np.floating)) \
             or not math.isfinite(tau_m) or tau_m < 0.0:
         raise ParameterError(f"tau_m must be a finite time constant >= 0 s, got {tau_m!r}")
     k_p = 6.0 if tau_m == 0.0 else min(6.0, (2.0 / 3.0) * GAIN_LAG_PRODUCT / tau_m)
     return k_p, k_p / 2.0
-
-
-def recommended_params(mass: float, inertia, tau_m: float = 0.0, *, g: float = 9.81,
-                       **overrides) -> ControllerParams:
-    """The project's recommended gains for a vehicle (module docs: size and lag rules).
-
-    Parameters
-    ----------
-    mass : float
-        Vehicle mass (kg), > 0 (the controller's model mass).
-    inertia : (3, 3) or (3,) array_like
-        Inertia (kg m^2) or its diagonal.
-    tau_m : float
-        First-order rotor (motor) time constant (s), >= 0; 0 for ideal actuators.
-    g : float
-        Gravity (m/s^2).
-    **overrides
-        Any :class:`ControllerParams` field, applied last (e.g. ``k_theta=80``).
-
-    Returns
-    -------
-    ControllerParams
-        ``k_q = s``, ``k_omega = 0.01 s``, ``k_b = 0.001 s`` with ``s`` from
-        :func:`inertia_scale`; ``k_p, k_v`` from :func:`position_gains`; the paper's
-        ``k_theta, M_p, M_v, delta``; the vehicle's ``m``, ``J``.
-
-    Examples
-    --------
-    >>> p = recommended_params(0.03, [1.43e-5, 1.43e-5, 2.89e-5], tau_m=0.072)
-    >>> round(p.k_q, 5), round(p.k_omega, 7), p.k_p, p.k_v
-    (0.00638, 6.38e-05, 2.0, 1.0)
-    """
-    s = inertia_scale(inertia)
-    k_p, k_v = position_gains(tau_m)
-    d = ControllerParams()
-    fields = {"m": mass, "J": inertia, "g": g, "k_q": d.k_q * s, "k_omega": d.k_omega * s,
-              "k_b": d.k_b * s, "k_p": k_p, "k_v": k_v}
-    fields.update(overrides)
-    return d.replace(**fields)

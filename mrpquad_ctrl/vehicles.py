@@ -3,7 +3,8 @@
 Each file describes one quadrotor -- body, rotors and the project's recommended controller
 gains -- with the source of every value (or the word ASSUMPTION) in a comment beside it. The
 controller reads the mass, inertia and gains (:meth:`ControllerParams.for_vehicle
-<mrpquad_ctrl.params.ControllerParams.for_vehicle>`); physical plant models and simulator
+<mrpquad_ctrl.params.ControllerParams.for_vehicle>`, which imports this module; this module
+imports no other project module but :mod:`mrpquad_ctrl.errors`); physical plant models and simulator
 adapters read the rotor data from the same files.
 
 File layout (units SI)::
@@ -34,12 +35,44 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, ParameterTypeError
 
 #: Keys of a preset's ``[controller]`` table (fields of ControllerParams).
-CONTROLLER_KEYS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "k_q", "M_p", "M_v", "delta")
+CONTROLLER_KEYS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "k_q", "M_p", "M_v", "delta",
+                   "k_i", "M_i", "k_iw", "M_iw")
+#: Gains that may be 0 (the term switched off): the integral action's (D11).
+_MAY_BE_ZERO = ("k_i", "k_iw")
 MIXERS = ("x", "+")
 _ROTOR_SCALARS = ("arm_length", "k_eta", "k_m", "k_d", "k_z", "k_h", "k_flap", "tau_m")
+
+#: The keys a vehicle file may hold, per table (``None``: the top level). Anything else is
+#: refused (a misspelt ``masss`` must not fall back silently).
+SCHEMA: dict[str | None, tuple[str, ...]] = {
+    None: ("name", "description", "body", "rotors", "controller"),
+    "body": ("mass", "inertia", "drag"),
+    "rotors": ("mixer", "arm_length", "positions", "directions", "speed_min", "speed_max",
+               *_ROTOR_SCALARS),
+    "controller": CONTROLLER_KEYS,
+}
+
+#: Plausible ranges (inclusive) of the physical data: a multirotor from a 1 g micro drone
+#: to a 1 t cargo vehicle. A value outside is a typo or a unit error, refused with its range.
+RANGES: dict[str, tuple[float, float]] = {
+    "mass": (1e-3, 1e3),              # kg
+    "inertia": (1e-9, 1e3),           # kg m^2, each principal moment
+    "drag": (0.0, 10.0),              # N/(m/s)^2
+    "arm_length": (1e-3, 10.0),       # m
+    "k_eta": (1e-12, 1e-1),           # N/(rad/s)^2
+    "k_m": (0.0, 1e-2),               # N m/(rad/s)^2
+    "k_d": (0.0, 1.0),                # kg/rad
+    "k_z": (0.0, 1.0),                # kg/rad
+    "k_h": (0.0, 1.0),                # kg/m
+    "k_flap": (0.0, 1.0),             # kg m/rad
+    "tau_m": (0.0, 1.0),              # s (0: ideal actuators)
+    "speed_max": (1.0, 1e5),          # rad/s, when finite
+}
+#: Smallest accepted ratio of the rotors' maximum total thrust to the weight (g = 9.81).
+MIN_THRUST_TO_WEIGHT = 1.0
 
 
 def _data_dir():
@@ -67,6 +100,27 @@ def _real(where: str, value, *, lower: float | None = None, strict: bool = False
     if lower is not None and (v < lower or (strict and v == lower)):
         raise ParameterError(f"{where} must be {'>' if strict else '>='} {lower}, got {v}")
     return v
+
+
+def _in_range(where: str, key: str, v: float, unit: str = "") -> float:
+    lo, hi = RANGES[key]
+    if not lo <= v <= hi:
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{where} = {v:g}{u} is outside the plausible range "
+                             f"[{lo:g}, {hi:g}]{u}")
+    return v
+
+
+def _check_keys(data: dict, source: str) -> None:
+    for table, allowed in SCHEMA.items():
+        t = data if table is None else data.get(table)
+        if not isinstance(t, dict):
+            continue
+        unknown = sorted(set(t) - set(allowed))
+        if unknown:
+            where = f"{source}" if table is None else f"{source} [{table}]"
+            raise ParameterError(f"{where} has unknown keys {', '.join(map(repr, unknown))}; "
+                                 f"allowed: {', '.join(allowed)}")
 
 
 def _matrix(where: str, value, shape: tuple[int, int]) -> tuple[tuple[float, ...], ...]:
@@ -146,29 +200,26 @@ class Vehicle:
         return math.sqrt(self.mass * 9.81 / (len(self.rotor_positions) * self.k_eta))
 
     @property
-    def thrust_to_weight(self) -> float:
-        """Maximum total thrust over weight (inf for ideal actuators)."""
-        return len(self.rotor_positions) * self.k_eta * self.speed_max ** 2 / (self.mass * 9.81)
+    def drag_feedforward(self) -> dict:
+        """The law's drag feed-forward coefficients (D12) from this vehicle's drag model.
 
-    def controller_params(self, **overrides):
-        """:class:`~mrpquad_ctrl.params.ControllerParams` with the recommended gains, this
-        vehicle's mass and inertia (any field can be overridden).
-
-        Parameters
-        ----------
-        **overrides
-            Fields of :class:`~mrpquad_ctrl.params.ControllerParams` to change.
+        RotorPy's H-force summed over the rotors at hover speed, ``sum_i w_i diag(k_d, k_d,
+        k_z) v_B ~ n w_hover diag(k_d, k_d, k_z) v_B``, per unit mass; the parasitic drag
+        ``|v_B| diag(c_D) v_B`` per unit mass.
 
         Returns
         -------
-        ControllerParams
-            Validated parameters.
+        dict
+            ``drag_lin`` (1/s) and ``drag_quad`` (1/m), 3 body-axis values each.
         """
-        from .tuning_rule import recommended_params
+        n_w = len(self.rotor_positions) * self.hover_speed / self.mass
+        return {"drag_lin": (n_w * self.k_d, n_w * self.k_d, n_w * self.k_z),
+                "drag_quad": tuple(float(c) / self.mass for c in self.drag)}
 
-        return recommended_params(self.mass, self.inertia, self.tau_m,
-                                  **{**self.controller, **overrides})
-
+    @property
+    def thrust_to_weight(self) -> float:
+        """Maximum total thrust over weight (inf for ideal actuators)."""
+        return len(self.rotor_positions) * self.k_eta * self.speed_max ** 2 / (self.mass * 9.81)
 
 def _parse(data: dict, source: str) -> Vehicle:
     def table(key: str) -> dict:
@@ -183,17 +234,25 @@ def _parse(data: dict, source: str) -> Vehicle:
         return t[key]
 
     body, rot, ctl = table("body"), table("rotors"), table("controller")
+    _check_keys(data, source)
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ParameterError(f"{source}: 'name' must be a non-empty string")
     where = f"{source} [body]"
     mass = _real(f"{where} mass", need(body, "body", "mass"), lower=0.0, strict=True)
+    _in_range(f"{where} mass", "mass", mass, "kg")
     inertia = _matrix(f"{where} inertia", need(body, "body", "inertia"), (3, 3))
     J = np.array(inertia)
     if not np.allclose(J, J.T, rtol=0.0, atol=1e-12 * np.abs(J).max()) \
             or np.linalg.eigvalsh(J).min() <= 0.0:
         raise ParameterError(f"{where} inertia must be symmetric positive definite, got {J}")
-    drag = tuple(_real(f"{where} drag", c, lower=0.0) for c in need(body, "body", "drag"))
+    for ev in np.linalg.eigvalsh(J):
+        _in_range(f"{where} inertia (principal moment)", "inertia", float(ev), "kg m^2")
+    drag_in = need(body, "body", "drag")
+    if not isinstance(drag_in, list):
+        raise ParameterError(f"{where} drag must be a list of 3 numbers, got {drag_in!r}")
+    drag = tuple(_in_range(f"{where} drag", "drag", _real(f"{where} drag", c, lower=0.0),
+                           "N/(m/s)^2") for c in drag_in)
     if len(drag) != 3:
         raise ParameterError(f"{where} drag must have 3 entries (c_Dx, c_Dy, c_Dz)")
     where = f"{source} [rotors]"
@@ -201,6 +260,8 @@ def _parse(data: dict, source: str) -> Vehicle:
     for k in ("arm_length", "k_eta"):
         if sc[k] <= 0.0:
             raise ParameterError(f"{where} {k} must be > 0, got {sc[k]}")
+    for k in _ROTOR_SCALARS:
+        _in_range(f"{where} {k}", k, sc[k])
     mixer = need(rot, "rotors", "mixer")
     if mixer not in MIXERS:
         raise ParameterError(f"{where} mixer must be one of {MIXERS}, got {mixer!r}")
@@ -222,11 +283,20 @@ def _parse(data: dict, source: str) -> Vehicle:
     if not lo < hi or hi <= 0.0:
         raise ParameterError(f"{where} needs speed_min < speed_max, speed_max > 0; "
                              f"got {lo}, {hi}")
+    if math.isfinite(hi):
+        _in_range(f"{where} speed_max", "speed_max", hi, "rad/s")
+        tw = 4 * sc["k_eta"] * hi ** 2 / (mass * 9.81)
+        if tw < MIN_THRUST_TO_WEIGHT:
+            raise ParameterError(
+                f"{where}: thrust-to-weight 4 k_eta speed_max^2 / (m g) = {tw:.3g} is below "
+                f"{MIN_THRUST_TO_WEIGHT:g} (k_eta = {sc['k_eta']:g}, speed_max = {hi:g} rad/s, "
+                f"mass = {mass:g} kg): the rotors cannot carry the vehicle")
     unknown = sorted(set(ctl) - set(CONTROLLER_KEYS))
     if unknown:
         raise ParameterError(f"{source} [controller] has unknown keys {unknown}; "
                              f"allowed {CONTROLLER_KEYS}")
-    gains = {k: _real(f"{source} [controller] {k}", v, lower=0.0, strict=True)
+    gains = {k: _real(f"{source} [controller] {k}", v, lower=0.0,
+                      strict=k not in _MAY_BE_ZERO)
              for k, v in ctl.items()}
     return Vehicle(name=name, description=str(data.get("description", "")), mass=mass,
                    inertia=inertia, drag=drag, mixer=mixer, rotor_positions=pos,
@@ -234,13 +304,14 @@ def _parse(data: dict, source: str) -> Vehicle:
                    controller=gains, source=source, **sc)
 
 
-def load_vehicle(name: str | Path) -> Vehicle:
+def load_vehicle(name: str | Path | Vehicle) -> Vehicle:
     """Read a preset by name (:func:`list_vehicles`) or a TOML file of the same layout.
 
     Parameters
     ----------
-    name : str or Path
-        A preset name, or a path ending in ``.toml``.
+    name : str, Path or Vehicle
+        A preset name, or a path ending in ``.toml`` (a :class:`Vehicle` is returned as it
+        is).
 
     Returns
     -------
@@ -253,12 +324,21 @@ def load_vehicle(name: str | Path) -> Vehicle:
         Unknown name (the message lists the presets), a file that is not valid TOML, or a
         value that is missing or out of range (the message names the file, table and key).
     """
+    if isinstance(name, Vehicle):
+        return name
+    if not isinstance(name, (str, Path)):
+        raise ParameterTypeError(f"expected a preset name (str), the path of a .toml file or "
+                                 f"a Vehicle, got {type(name).__name__}")
     if isinstance(name, Path) or (isinstance(name, str) and name.endswith(".toml")):
         path = Path(name)
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise ParameterError(f"cannot read vehicle file {path}: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise ParameterError(f"vehicle file {path} is not UTF-8 text (byte "
+                                 f"{exc.object[exc.start]:#04x} at offset {exc.start}); TOML "
+                                 f"files must be UTF-8") from None
         source = str(path)
     else:
         presets = list_vehicles()

@@ -18,6 +18,7 @@ from mrpquad_ctrl.analysis.actuator import (
 )
 from mrpquad_ctrl.cli import main
 from mrpquad_ctrl.errors import ParameterError
+from mrpquad_ctrl.law import active_states
 from mrpquad_ctrl.params import ControllerParams
 
 FAST = {"continuous": False, "outputs": False, "multiloop": False, "check_jacobian": False}
@@ -28,8 +29,15 @@ FAST = {"continuous": False, "outputs": False, "multiloop": False, "check_jacobi
     ("crazyflie", "paper", False), ("crazyflie", "vehicle", True)])
 def test_prediction_agrees_with_simulation(vehicle, gains, stable):
     res = analyze_vehicle_hover(vehicle, gains, dt=0.01, **FAST)
-    assert res.trim.states.size == 17
-    np.testing.assert_allclose(res.trim.states[13:], res.vehicle["hover_omega"], rtol=1e-9)
+    prm = controller_for(vehicle, gains)
+    n_c = len(active_states(prm))  # the controller's states follow the plant's 17
+    assert res.trim.states.size == 17 + n_c and (n_c > 0) == (gains == "vehicle")
+    np.testing.assert_allclose(res.trim.states[13:17], res.vehicle["hover_omega"], rtol=1e-9)
+    if n_c:  # at the hover trim: no force estimate; the rotor model delivers m g, no torque
+        z = dict(zip(active_states(prm), res.trim.states[17:]))
+        assert all(abs(z[i]) < 1e-9 for i in (0, 1, 2))
+        assert z[6] == pytest.approx(prm.m * prm.g, rel=1e-9)
+        assert all(abs(z[i]) < 1e-9 * prm.m * prm.g for i in (7, 8, 9))
     v = sampled_verdict(res)
     assert v.stable is stable
     sim = hover_recovery(res, offset=0.05, tilt_deg=5.0, t_final=10.0, tol=0.01)
@@ -38,7 +46,9 @@ def test_prediction_agrees_with_simulation(vehicle, gains, stable):
 
 def test_rotor_poles_and_report_fields():
     res = analyze_vehicle_hover("ardrone2", "vehicle", **FAST)
-    assert len(res.poles) == 17 and res.model.n_minimal == 16
+    n_c = len(active_states(controller_for("ardrone2", "vehicle")))
+    assert n_c == 7  # xi (3) and the rotor model u_act (4)
+    assert len(res.poles) == 17 + n_c and res.model.n_minimal == 16 and res.model.n_ctrl == n_c
     assert any(p.group == "actuator" for p in res.poles)
     # the plant-only rotor pole -1/tau_m is there before the loop is closed
     lam = np.linalg.eigvals(res.model.A)
@@ -71,6 +81,12 @@ def test_linearize_cli_vehicle(tmp_path, capsys):
     rc = main(["-q", "linearize", "--vehicle", "crazyflie", "--gains", "paper", "--out",
                str(out), "--no-figures"])
     assert rc == 1  # the paper's gains on the Crazyflie: unstable sampled loop
+    io = capsys.readouterr()
+    # words fit the numbers: the right-half-plane poles are unstable, not "the slowest"
+    cont = next(ln for ln in io.out.splitlines() if ln.startswith("continuous: "))
+    assert "UNSTABLE" in cont and "growth rate" in cont and "slowest stable mode -" in cont
+    assert "slowest stable mode" in cont.split("UNSTABLE")[1]
+    assert "margin check: every loop fails, the closed loop being unstable" in io.err
     d = json.loads((out / "report.json").read_text())
     assert d["vehicle"]["name"] == "crazyflie" and d["vehicle"]["gains"] == "paper"
     assert len(d["linearization"]["states"]) == 17
@@ -96,8 +112,10 @@ def test_tune_crazyflie(tmp_path):
     paper = ControllerParams()
     assert any(abs(ch["gains"][k] - getattr(paper, k)) > 1e-9 * abs(getattr(paper, k))
                for k in ch["gains"])
-    # the rule's own gains are recorded and fail the margin criteria on this vehicle
-    assert d["candidates"][0]["name"] == "rule" and "disk_gm" in d["candidates"][0]["failed"]
+    # the rule's own gains are recorded first; with the rotor-lag compensation (D13) they
+    # meet the margin criteria on this vehicle (they failed them before: 0.4 dB)
+    assert d["candidates"][0]["name"] == "rule" and "disk_gm" not in d["candidates"][0][
+        "failed"]
     assert {"poles.png", "margins.png", "report.md"} <= {p.name for p in out.iterdir()}
 
 

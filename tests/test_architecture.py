@@ -25,7 +25,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("mrpquad_ctrl.signals", "mrpquad_ctrl.errors", "mrpquad_ctrl._version"),
     ("mrpquad_ctrl.params", "mrpquad_ctrl.rotations", "mrpquad_ctrl.trajectory", "mrpquad_ctrl",
      "mrpquad_ctrl.fmi", "mrpquad_ctrl.vehicles", "mrpquad_ctrl.tuning_rule",
-     "mrpquad_ctrl.flat", "mrpquad_ctrl.reference_tape", "mrpquad_models", "mrpquad_models."),
+     "mrpquad_ctrl.flat", "mrpquad_ctrl.reference_tape", "mrpquad_ctrl.tune_grids",
+     "mrpquad_models", "mrpquad_models."),
     ("mrpquad_ctrl.law",),
     ("mrpquad_ctrl.hybrid",),
     ("mrpquad_ctrl.iosys", "mrpquad_ctrl.flow", "mrpquad_ctrl.adapters", "mrpquad_ctrl.adapters.",
@@ -34,8 +35,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
      "mrpquad_ctrl.plots", "mrpquad_ctrl.progress", "mrpquad_ctrl.studies",
      "mrpquad_ctrl.studies."),
     ("mrpquad_ctrl.analysis", "mrpquad_ctrl.analysis.", "mrpquad_ctrl.cosim",
-     "mrpquad_ctrl.cosim.", "mrpquad_ctrl.ssp", "mrpquad_fmu", "mrpquad_fmu.",
-     "mrpquad_ctrl.campaigns", "mrpquad_ctrl.campaigns."),
+     "mrpquad_ctrl.cosim.", "mrpquad_fmu", "mrpquad_fmu.",
+     "mrpquad_ctrl.campaigns", "mrpquad_ctrl.campaigns.", "mrpquad_ctrl.flight_logs",
+     "mrpquad_ctrl.identify"),
     ("mrpquad_ctrl.cli", "mrpquad_ctrl.cli.", "mrpquad_ctrl.__main__"),
 )
 #: What mrpquad_models may import from mrpquad_ctrl.
@@ -164,6 +166,17 @@ def test_no_cycle_among_module_level_imports(edges):
     assert cycle is None, "module-level import cycle: " + " -> ".join(cycle)
 
 
+def test_no_cycle_within_a_layer_even_through_deferred_imports(edges):
+    """A function-level (deferred) import may not close a cycle inside one layer either --
+    e.g. params.for_vehicle -> vehicles -> tuning_rule -> params, which once was one."""
+    graph: dict[str, set[str]] = {}
+    for a, b, _, _ in edges:
+        if layer_of(a) == layer_of(b):
+            graph.setdefault(a, set()).add(b)
+    cycle = find_cycle(graph)
+    assert cycle is None, "import cycle (deferred imports included): " + " -> ".join(cycle)
+
+
 def test_layers_are_one_way(edges):
     bad = layer_violations(edges)
     assert not bad, "imports against the layer order:\n" + "\n".join(bad)
@@ -184,11 +197,24 @@ def test_checks_are_not_vacuous():
     assert bad[0].startswith("mrpquad_ctrl.law -> mrpquad_ctrl.simulate (line 3)")
 
 
-def test_parser_lists_every_scenario():
-    from mrpquad_ctrl.cli.parser import SCENARIO_NAMES
-    from mrpquad_ctrl.scenarios import SCENARIOS
+def test_one_scenario_library_for_every_command(capsys):
+    """simulate, compare and sweep read one library: ``simulate --list`` prints what
+    ``compare --list`` prints, every name there is accepted by ``simulate``, and an unknown
+    name is answered with the library's names."""
+    from mrpquad_ctrl.cli import main
+    from mrpquad_ctrl.errors import ScenarioError
+    from mrpquad_ctrl.scenarios import SCENARIOS, get_scenario
 
-    assert SCENARIO_NAMES == tuple(SCENARIOS)
+    assert main(["simulate", "--list"]) == 0
+    sim = capsys.readouterr().out
+    assert main(["compare", "--list"]) == 0
+    assert capsys.readouterr().out == sim
+    listed = [line.split()[0] for line in sim.splitlines()]
+    assert listed == list(SCENARIOS)
+    assert {"paper", "hover", "figure8", "upside_down", "global"} <= set(listed)
+    with pytest.raises(ScenarioError) as exc:
+        get_scenario("nope")
+    assert all(n in str(exc.value) for n in SCENARIOS)
 
 
 def test_help_imports_no_heavy_module():
@@ -214,3 +240,19 @@ def test_every_package_is_shipped():
             rel = init.parent.relative_to(base).parts
             found.add(".".join((name, *rel)))
     assert found - listed == set(), f"packages not in pyproject.toml: {sorted(found - listed)}"
+
+
+def test_tune_help_counts_the_candidates_it_evaluates():
+    """``mrpquad tune --help`` states each grid's size as the search enumerates it."""
+    from mrpquad_ctrl.analysis.tune import _grid
+    from mrpquad_ctrl.cli.parser import build_parser
+    from mrpquad_ctrl.params import ControllerParams
+    from mrpquad_ctrl.tune_grids import GRIDS, grid_size
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    text = " ".join(sub.choices["tune"].format_help().split())
+    for g in GRIDS:
+        n = len(_grid(ControllerParams(), g))
+        assert n == grid_size(g)
+        assert f"{g}: {n} candidates" in text, text
+    assert grid_size("full") == 73 and grid_size("small") == 5

@@ -225,12 +225,20 @@ def test_cli_refuses_to_overwrite_without_the_flag(tmp_path):
         assert proc.returncode == 2, proc.stderr
         assert "pass --overwrite" in proc.stderr and "Traceback" not in proc.stderr
         assert _snapshot(tmp_path) == before  # untouched, no staging folder left
+    # --overwrite replaces only an mrpquad output: notes.txt is the user's (issue 19)
     proc = _cli("simulate", "--scenario", "hover", "--t-final", "0.05", "--no-continuous",
                 "--out", str(out), "--overwrite")
-    assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == [
-        "fig1.png", "fig2.png", "fig3.png", "metrics.json", "trajectory.csv"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert proc.returncode == 2 and "is not an mrpquad output folder" in proc.stderr
+    assert _snapshot(tmp_path) == before
+    (out / "notes.txt").unlink()
+    for _ in range(2):  # an empty folder, then mrpquad's own output, are replaced
+        proc = _cli("simulate", "--scenario", "hover", "--t-final", "0.05", "--no-continuous",
+                    "--out", str(out), "--overwrite")
+        assert proc.returncode == 0, proc.stderr
+        assert sorted(p.name for p in out.iterdir()) == [
+            ".mrpquad-output.json", "fig1.png", "fig2.png", "fig3.png", "metrics.json",
+            "trajectory.csv"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
 @pytest.mark.parametrize("argv, match", [

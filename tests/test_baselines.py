@@ -1,7 +1,7 @@
 """Baseline controllers (issue #11): lee_se3, quat_hybrid and the MRP configurations.
 
-Closed loops are the sampled-data loop of :func:`mrpquad_ctrl.baselines.run_sampled` (ZOH at
-100 Hz, compiled RK4 plant, the paper's vehicle). Checked: convergence on hover (0.5 m and 60
+Closed loops are :func:`mrpquad_ctrl.simulate_sampled` with the controller object passed in
+(ZOH at 100 Hz, compiled RK4 plant, the paper's vehicle). Checked: convergence on hover (0.5 m and 60
 deg off) and on the paper trajectory within 30 s; Lee's exact W_d, W_d' against finite
 differences along a continuous-time run; the quaternion jump rule at its threshold and the
 recovery from just beyond 180 deg with an outward spin; unwinding of ``mrp_noswitch`` against
@@ -19,7 +19,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import mrpquad_ctrl as mq
-from mrpquad_ctrl.baselines import LeeSE3Controller, QuatHybridController, run_sampled
+from mrpquad_ctrl.baselines import LeeSE3Controller, QuatHybridController
 from mrpquad_ctrl.baselines.common import settling_time
 from mrpquad_ctrl.baselines.lee_se3 import LEE_SLICE, N_LEE_OUT, lee_param_vector, lee_se3_kernel
 from mrpquad_ctrl.baselines.quat_hybrid import QH_SLICE, QuatGains
@@ -45,6 +45,22 @@ def axis_angle(axis, angle_deg: float) -> np.ndarray:
     a = np.asarray(axis, float) / np.linalg.norm(axis)
     h = math.radians(angle_deg) / 2.0
     return np.r_[math.cos(h), math.sin(h) * a]
+
+
+class Run:
+    """A sampled closed loop of a controller object: ``t``, ``x``, ``h``, the per-sample
+    ``jumped`` flags and ``diag`` (the controller's flat output) of a SimResult."""
+
+    def __init__(self, res) -> None:
+        assert res.completed, res.message
+        self.t, self.x, self.h, self.diag = res.t, res.x, res.h, res.law
+        self.jumped = np.diff(res.j, prepend=0) > 0
+
+
+def run_sampled(ctrl, trajectory, x0, t_final: float) -> Run:
+    """``simulate_sampled`` of ``ctrl`` on the paper's rigid body (the one sampled loop)."""
+    cl = mq.closed_loop_iosys(trajectory, ctrl.params)
+    return Run(mq.simulate_sampled(cl, x0, t_final, controller=ctrl))
 
 
 def slices_of(name: str) -> dict:

@@ -19,10 +19,9 @@ from mrpquad_ctrl.campaigns.batch import (
     simulate_batch,
 )
 from mrpquad_ctrl.campaigns.campaign import run_campaign, summarize, write_outputs
-from mrpquad_ctrl.campaigns.library import library_names, load_scenario
 from mrpquad_ctrl.campaigns.metrics import run_metrics
 from mrpquad_ctrl.errors import ParameterError, ScenarioError, StateError
-from mrpquad_ctrl.scenarios import get_scenario
+from mrpquad_ctrl.scenarios import get_scenario, scenario_names
 from mrpquad_ctrl.trajectory import Hover
 
 T_SHORT = 3.0
@@ -178,19 +177,19 @@ def test_settling_time_interpolates_and_success_needs_completion():
 
 
 def test_library_lists_the_scenarios_and_aggressive_is_at_90_percent_of_the_bound():
-    names = library_names()
+    names = scenario_names()
     for n in ("paper", "upside_down", "beyond_180", "tumbling", "aggressive", "noisy",
               "global", "realistic_ardrone2"):
         assert n in names
-    sc = load_scenario("aggressive")
+    sc = get_scenario("aggressive")
     assert sc.trajectory.max_accel() == pytest.approx(0.9 * sc.params.accel_bound)
     with pytest.raises(ScenarioError, match="library has"):
-        load_scenario("nope")
-    x0, _ = load_scenario("beyond_180").draw(np.random.SeedSequence(0))
+        get_scenario("nope")
+    x0, _ = get_scenario("beyond_180").draw(np.random.SeedSequence(0))
     assert 2.0 * math.degrees(math.acos(abs(x0[6]))) == pytest.approx(175.0)  # 185 = -175
     assert x0[10] == pytest.approx(5.0)
-    assert load_scenario("beyond_180").mrp_set == 1  # 185 deg in the original set: |θ| < 1 + δ
-    g, _ = load_scenario("global").draw(np.random.SeedSequence(1))
+    assert get_scenario("beyond_180").mrp_set == 1  # 185 deg in the original set: |θ| < 1 + δ
+    g, _ = get_scenario("global").draw(np.random.SeedSequence(1))
     assert np.linalg.norm(g[3:6]) <= 5.0 and np.linalg.norm(g[10:13]) <= 10.0
 
 
@@ -272,18 +271,28 @@ def test_beyond_180_hysteresis_keeps_the_set_while_memoryless_takes_the_short_wa
     assert mem["rotation_travelled"][0] < math.radians(180.0)
 
 
-def test_a_law_kernel_joins_the_table_through_law_step(monkeypatch):
-    """The plug-in path of the baselines: a law-signature kernel wrapped by law_step. With
-    the MRP law itself and h0 = 0 it is the memoryless variant, bit for bit."""
+def test_a_law_kernel_joins_the_table_through_kernel_step(monkeypatch):
+    """The plug-in path of the baselines: a law-signature kernel wrapped by kernel_step (the
+    sample every baseline controller runs). With the MRP law itself (no controller states),
+    no jump margin and the start set +1 it is the no-switching variant, bit for bit."""
+    from numba import njit
+
     from mrpquad_ctrl.campaigns import batch
-    from mrpquad_ctrl.law import law_kernel
+    from mrpquad_ctrl.hybrid import kernel_step
+    from mrpquad_ctrl.law import N_Z, law_kernel
+
+    z0 = np.zeros(N_Z)
+
+    @njit
+    def mrp_law(x, r, h, P, out):  # the law-signature kernel: no controller states
+        law_kernel(x, r, z0, h, P, out)
 
     monkeypatch.setitem(batch.CONTROLLERS, "mrp_law_only",
-                        batch.BatchController(batch.law_step(law_kernel), "never", "test"))
+                        batch.BatchController(kernel_step(mrp_law, -1, -1), "never", "test"))
     traj = Hover(position=(0.0, 0.0, 1.0))
     X0 = np.vstack([_spinning()[None], _random_starts(2, 4)])
     a = simulate_batch(X0, traj, t_final=0.5, controller="mrp_law_only", full_log=True)
-    b = simulate_batch(X0, traj, t_final=0.5, controller="mrp_memoryless", full_log=True)
+    b = simulate_batch(X0, traj, t_final=0.5, controller="mrp_noswitch", h0=1, full_log=True)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u)
 
 
@@ -311,10 +320,15 @@ def test_continuous_campaign_succeeds_and_agrees_with_the_sampled_one():
     assert np.array_equal(mc["n_jumps"], ms["n_jumps"])
     assert np.max(np.abs(mc["settle_time"] - ms["settle_time"])) < 1.0
     assert np.max(np.abs(mc["initial_att_err"] - ms["initial_att_err"])) < 1e-12
-    # chunking and threads do not change a continuous campaign
-    c2 = run_campaign("global", ["mrp_hybrid"], simulator="continuous", chunk_size=16, **kw)
+    # chunking and worker processes do not change a continuous campaign
+    c2 = run_campaign("global", ["mrp_hybrid"], simulator="continuous", chunk_size=16,
+                      workers=1, **kw)
+    c3 = run_campaign("global", ["mrp_hybrid"], simulator="continuous", workers=3, **kw)
     for k in mc:
         np.testing.assert_array_equal(mc[k], c2.metrics["mrp_hybrid"][k])
+        np.testing.assert_array_equal(mc[k], c3.metrics["mrp_hybrid"][k])
+    with pytest.raises(ParameterError, match="workers"):
+        run_campaign("global", ["mrp_hybrid"], simulator="continuous", workers=0, **kw)
 
 
 @pytest.mark.parametrize(("scenario", "controller", "match"), [

@@ -208,8 +208,28 @@ def test_cli_simulate_short_run(tmp_path, capsys):
     assert "continuous" in cap.out and "sampled" in cap.out and "rms_pos_err" in cap.out
 
 
+def test_cli_simulate_flies_a_library_scenario_from_compares_start(tmp_path, capsys):
+    """``simulate --scenario upside_down`` (a campaign scenario) flies run 0 of seed 0 of the
+    library's start distribution: the start ``compare --seed 0`` flies."""
+    from mrpquad_ctrl.scenarios import draw_initial_states, get_scenario
+
+    out = tmp_path / "ud"
+    rc = main(["-q", "simulate", "--scenario", "upside_down", "--out", str(out),
+               "--t-final", "1", "--no-continuous"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "continuous hybrid run: skipped" in cap.out and "run run" not in cap.out
+    rep = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    sc = get_scenario("upside_down")
+    x0 = draw_initial_states(sc, np.random.SeedSequence(0).spawn(3))[0][0]
+    ini = rep["scenario"]["initial_state"]
+    np.testing.assert_array_equal(np.r_[ini["p"], ini["v"], ini["q"], ini["w"]], x0)
+    assert rep["scenario"]["name"] == "upside_down" and rep["scenario"]["t_final"] == 1.0
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["simulate", "--scenario", "nope", "--out", "X"], "unknown scenario"),
+    (["simulate", "--scenario", "paper"], "--out DIR is required"),
     (["simulate", "--out", "X", "--dt", "-0.01"], "--dt"),
     (["simulate", "--out", "X", "--t-final", "nan"], "--t-final"),
     (["simulate", "--out", "X", "--dt", "abc"], "invalid float"),

@@ -42,11 +42,18 @@ from lxml import etree
 
 from mrpquad_ctrl import cli
 from mrpquad_ctrl.cosim import (
+    CONTROLLER_DIAG,
+    CONTROLLER_INT,
+    PLANT_INPUTS,
+    SSD_FILE,
+    SSD_NS,
+    STATE_NAMES_FMU,
     CosimError,
     FMUFileError,
     check_fmu,
     cosimulate,
     internal_reference,
+    libcosim_cosimulate,
 )
 from mrpquad_ctrl.cosim.ssp import OMS_NS
 from mrpquad_ctrl.hybrid import check_jump, shortest_set
@@ -55,15 +62,6 @@ from mrpquad_ctrl.law import LAW_SLICE, control_law_fast
 from mrpquad_ctrl.metrics import tracking_metrics
 from mrpquad_ctrl.scenarios import get_scenario
 from mrpquad_ctrl.simulate import initial_state, simulate_sampled
-from mrpquad_ctrl.ssp import (
-    CONTROLLER_DIAG,
-    CONTROLLER_INT,
-    PLANT_INPUTS,
-    SSD_FILE,
-    SSD_NS,
-    STATE_NAMES_FMU,
-    libcosim_cosimulate,
-)
 from mrpquad_ctrl.trajectory import Hover
 from mrpquad_fmu import build_controller_fmu
 from mrpquad_models import get_plant_params, quadrotor_output, rk4_step
@@ -465,12 +463,12 @@ def test_cli_bad_input_console_script(not_fmus, fmus, tmp_path):
     assert len(lines) == 1 and "is not an FMU" in lines[0], proc.stderr
 
 
-def test_cli_unwritable_output_exits_1(fmus, tmp_path, capsys):
+def test_cli_unwritable_output_exits_2_before_the_run(fmus, tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     rc = cli.main(_cosim_args(fmus, "--t-final", "0.05", "--out", str(blocker / "sub")))
     err = capsys.readouterr().err
-    assert rc == 1 and "cannot write" in err and "Traceback" not in err
+    assert rc == 2 and "is not a folder" in err and "Traceback" not in err
 
 
 # ------------------------------------------------------------------ API error handling

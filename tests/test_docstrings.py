@@ -1,7 +1,7 @@
 """Docstring coverage of the public API (in the manner of python-control's docstring test).
 
-For every public function, class and method reachable from the public modules
-(:data:`PUBLIC_MODULES`), the numpydoc docstring is parsed with
+For every public function, class and method of every public module of the three packages
+(:data:`PUBLIC_MODULES`, found by walking the packages), the numpydoc docstring is parsed with
 :class:`numpydoc.docscrape.FunctionDoc` / :class:`~numpydoc.docscrape.ClassDoc` and
 
 * every parameter of the signature is documented under ``Parameters`` (for a class: of its
@@ -34,11 +34,28 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: The three packages; every module in them whose dotted name has no part starting with
+#: ``_`` is public, and its ``__all__`` (or, without one, its own public names) is checked.
+PACKAGES = ("mrpquad_ctrl", "mrpquad_models", "mrpquad_fmu")
+
+
+def _public_modules() -> tuple[str, ...]:
+    """Every public module of :data:`PACKAGES` (found by walking the packages, so a new
+    module is checked without being listed here)."""
+    import pkgutil
+
+    names = []
+    for pkg in PACKAGES:
+        mod = importlib.import_module(pkg)
+        names.append(pkg)
+        for info in pkgutil.walk_packages(mod.__path__, pkg + "."):
+            if not any(part.startswith("_") for part in info.name.split(".")):
+                names.append(info.name)
+    return tuple(names)
+
+
 #: Modules whose ``__all__`` (or, without one, whose own public names) is the public API.
-PUBLIC_MODULES = ("mrpquad_ctrl", "mrpquad_ctrl.trajectory", "mrpquad_ctrl.analysis",
-                  "mrpquad_ctrl.cosim", "mrpquad_models", "mrpquad_fmu", "mrpquad_fmu.native",
-                  "mrpquad_ctrl.vehicles", "mrpquad_ctrl.flat", "mrpquad_ctrl.adapters.rotorpy",
-                  "mrpquad_ctrl.flow", "mrpquad_ctrl.reference_tape")
+PUBLIC_MODULES = _public_modules()
 
 #: Main entry points: they must carry a runnable ``Examples`` section.
 NEED_EXAMPLES = (
@@ -58,8 +75,32 @@ NEED_EXAMPLES = (
 #: Objects that fail the check and live in files owned by other work in progress (their
 #: docstrings are not edited from here). Each must still fail; remove an entry once fixed.
 PENDING = {
-    # mrpquad_ctrl/hybrid.py
-    # mrpquad_ctrl/simulate.py
+    "mrpquad_ctrl.law.law_kernel_batch": "law.py is edited by the kernel work",
+    # the FMU builders: the FMI glue of the plant and native controller FMUs is being
+    # unified by other work (models/fmu_build.py, models/realistic_fmu_build.py,
+    # fmu_export/native/)
+    "mrpquad_fmu.native.build.native_guid": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.fmi3.Var3": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.fmi3.fmi3_model_description": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.fmi3.fmi3_token": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.fmi3.fmi3_variables": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.generate.generated_sources": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.generate.guid_of": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.generate.main": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.generate.normalise": "FMU builder under the FMI glue work",
+    "mrpquad_fmu.native.generate.render_sources": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.build_cli": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.fmi2_header_dir": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.fmu_variable_name": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.main": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.plant_fmu_guid": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.python_variable_name": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.render_model_description": "FMU builder under the FMI glue work",
+    "mrpquad_models.fmu_build.write_fmu_archive": "FMU builder under the FMI glue work",
+    "mrpquad_models.realistic_fmu_build.build_realistic_plant_fmu": "FMU builder under the FMI glue work",
+    "mrpquad_models.realistic_fmu_build.main": "FMU builder under the FMI glue work",
+    "mrpquad_models.realistic_fmu_build.realistic_fmu_guid": "FMU builder under the FMI glue work",
+    "mrpquad_models.realistic_fmu_build.render_realistic_model_description": "FMU builder under the FMI glue work",
 }
 
 #: Examples sections that fail as doctests, in files not edited from here (same rules).

@@ -298,9 +298,9 @@ def test_sampled_loop_converges_to_the_continuous_one_at_first_order():
     start of the ``global`` scenario the sampled trajectory approaches the continuous one as
     the sample period shrinks, the gap falling tenfold per tenfold smaller dt (the
     first-order effect of the hold)."""
-    from mrpquad_ctrl.campaigns.library import draw_initial_states, load_scenario
+    from mrpquad_ctrl.scenarios import draw_initial_states, get_scenario
 
-    sc = load_scenario("global")
+    sc = get_scenario("global")
     x0 = draw_initial_states(sc, np.random.SeedSequence(0).spawn(10))[0][9]
     cl = mq.closed_loop_iosys(sc.trajectory, sc.params)
     cont = mq.simulate_hybrid(cl, x0, 12.0)

@@ -319,14 +319,14 @@ def test_every_parameter_is_wired(unzipdir, md):
              ("Jxy", 1e-4, 0.0, {"J": j_xy}), ("Jzz", 6e-3, 5.3e-3, {"J": j_zz}),
              ("yaw_rate", 2, 1, {"yaw_rate": "paper"})]
     c2 = Ctrl(unzipdir, md, x=x, r=r)
-    for name, value, start, change in cases:
+    for k, (name, value, start, change) in enumerate(cases):
         c2.set({name: value})
-        assert c2.step(0.0) == 0, c2.log[-1:]
+        assert c2.step(k * DT) == 0, c2.log[-1:]  # time only goes forward (issue 19)
         got1 = c2.outputs()
         assert_matches(got1, expected(x, r, 0, base.replace(**change)))
         assert (got1["T"], got1["tau[1]"]) != (default["T"], default["tau"][0]), name
         c2.set({name: start})
-    assert c2.step(0.0) == 0
+    assert c2.step(len(cases) * DT) == 0
     assert_matches(c2.outputs(), default)
     c.close()
     c2.close()
@@ -681,17 +681,20 @@ _ERRORS = textwrap.dedent(r"""
     f.exitInitializationMode()
     out["ok"] = status(f.doStep, 0.0, 0.01)
     good = f.getReal([vr["T"], vr["tau[1]"]])
+    t = 0.01  # steps only go forward from the last communication point (issue 19)
     for key, name, value in (("nan", "p[1]", float("nan")), ("inf", "w[3]", float("inf")),
                              ("nonunit", "q[1]", 2.0), ("ref_nan", "sd[2]", float("nan"))):
         n = len(log)
         f.setReal([vr[name]], [value])
-        st = status(f.doStep, 0.01, 0.01)
+        st = status(f.doStep, t, 0.01)  # discarded: the communication point stays at t
         kept = f.getReal([vr["T"], vr["tau[1]"]]) == good
         f.setReal([vr[name]], [1.0 if name == "q[1]" else 0.0])
-        out[key] = [st, errors_since(n), kept, status(f.doStep, 0.02, 0.01)]
+        out[key] = [st, errors_since(n), kept, status(f.doStep, t, 0.01)]
+        t += 0.01
     for key, h in (("h_zero", 0.0), ("h_neg", -0.01), ("h_nan", float("nan"))):
         n = len(log)
-        out[key] = [status(f.doStep, 0.03, h), errors_since(n), status(f.doStep, 0.03, 0.01)]
+        out[key] = [status(f.doStep, t, h), errors_since(n), status(f.doStep, t, 0.01)]
+        t += 0.01
     out["terminate1"] = status(f.terminate)
     out["terminate2"] = status(f.terminate)
     f.freeInstance()

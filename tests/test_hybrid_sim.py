@@ -450,7 +450,8 @@ def test_bad_inputs(hover_cl, sim):
     x_nan[3] = np.nan
     with pytest.raises(StateError, match="finite"):
         sim(hover_cl, x_nan, 0.1)
-    x_zero_q = initial_state(p=HOVER_AT, q=(0.0, 0.0, 0.0, 0.0))
+    x_zero_q = initial_state(p=HOVER_AT)
+    x_zero_q[6:10] = 0.0  # initial_state itself refuses it (issue 19)
     with pytest.raises(StateError, match="unit norm"):
         sim(hover_cl, x_zero_q, 0.1)
     with pytest.raises(StateError, match="13"):

@@ -24,7 +24,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _hover_loop(delta=0.06):
-    prm = mq.ControllerParams.for_vehicle("ardrone2").replace(delta=delta)
+    # the switching logic at the measured attitude: no rotor-lag compensation (D13), whose
+    # prediction moves the attitude the law sees by tau_c w (the study does the same)
+    prm = mq.ControllerParams.for_vehicle("ardrone2").replace(delta=delta, tau_c=0.0)
     choice = PlantChoice("realistic", "ardrone2")
     return choice, mq.closed_loop_iosys(Hover(position=(0.0, 0.0, 1.0)), prm,
                                         plant=choice.plant())

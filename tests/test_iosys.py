@@ -172,7 +172,8 @@ def test_nan_input_raises(traj):
 
 def test_non_unit_q_raises(traj):
     ctrl = controller_iosys()
-    x = initial_state(q=(0.5, 0.0, 0.0, 0.0))
+    x = initial_state()
+    x[6:10] = (0.5, 0.0, 0.0, 0.0)  # initial_state itself refuses it (issue 19)
     with pytest.raises(StateError, match="unit"):
         ctrl.output(0.0, [], np.concatenate([x, traj.sample(0.0)]))
 

@@ -626,10 +626,17 @@ def test_kq_one_is_the_previous_law_bit_for_bit(case):
     prm = ControllerParams(**c["params"])
     assert prm.k_q == 1.0  # stored without k_q: the default
     out = control_law_batch(np.array(data["X"]), np.array(data["R"]), np.array(data["H"]), prm)
-    np.testing.assert_array_equal(out, np.array(c["out"]))
+    old = np.array(c["out"])
+    # the blocks of e4dd054 come first, unchanged; the integral-action and drag blocks
+    # (D11, D12) that follow are exactly zero with those terms off
+    np.testing.assert_array_equal(out[:, :old.shape[1]], old)
+    assert old.shape[1] == LAW_SLICE["d_hat"].start
+    assert not np.any(out[:, old.shape[1]:])
     # the weight is not inert: another k_q changes torque and V2 at the same points
     other = control_law_batch(np.array(data["X"]), np.array(data["R"]), np.array(data["H"]),
                               prm.replace(k_q=0.5))
+    out = out[:, :old.shape[1]]
+    other = other[:, :old.shape[1]]
     assert np.all(other[:, LAW_SLICE["V2"]] != out[:, LAW_SLICE["V2"]])
     assert np.all(np.any(other[:, LAW_SLICE["tau"]] != out[:, LAW_SLICE["tau"]], axis=1))
     np.testing.assert_array_equal(other[:, LAW_SLICE["T"]], out[:, LAW_SLICE["T"]])

@@ -365,20 +365,24 @@ _CATALOGUE = textwrap.dedent(r'''
     rec("exit_ok", lib.fmi2ExitInitializationMode(C.c_void_p(c)))
     rec("set_fixed_after_init", seti(c, ["reference"], [2]))
     rec("step_ok", step(c, 0.0))
-    # NaN / non-unit inputs -> discard, instance usable after
+    # NaN / non-unit inputs -> discard (time stays), instance usable after; each retry
+    # starts at the last communication point (time cannot go backwards, issue 19)
+    t = 0.01
     for key, names, vals in (("nan_input", ["p[1]"], [float("nan")]),
                              ("inf_reference", ["ad[3]"], [float("inf")]),
                              ("zero_q", ["q[1]"], [0.0]),
                              ("nonunit_q", ["q[1]"], [1.1])):
         setr(c, names, vals)
-        rec(key, step(c, 0.01))
+        rec(key, step(c, t))
         setr(c, ["p[1]", "ad[3]", "q[1]"], [0.0, 0.0, 1.0])
-        rec(key + "_after", step(c, 0.01))
-    rec("step_size", [step(c, 0.02, 0.0), step(c, 0.02, -1.0), step(c, float("nan"))])
+        rec(key + "_after", step(c, t))
+        t += 0.01
+    rec("step_size", [step(c, t, 0.0), step(c, t, -1.0), step(c, float("nan"))])
+    rec("step_back", step(c, t - 0.02))
     setr(c, ["k_v"], [4.5])
-    rec("tunable_invalid", step(c, 0.02))
+    rec("tunable_invalid", step(c, t))
     setr(c, ["k_v"], [3.0])
-    rec("tunable_fixed", step(c, 0.02))
+    rec("tunable_fixed", step(c, t))
     # FMU state: garbage bytes, wrong sizes, corrupted checksum, round trip
     st = C.c_void_p()
     rec("get_state", lib.fmi2GetFMUstate(C.c_void_p(c), C.byref(st)))
@@ -464,6 +468,7 @@ def test_bad_call_catalogue(native_dir):
     for key in ("nan_input", "inf_reference", "zero_q", "nonunit_q"):
         expect(key + "_after", ok)
     assert out["step_size"][0] == [discard] * 3
+    expect("step_back", error, "time cannot go backwards")
     expect("tunable_invalid", discard, "k_v")
     expect("tunable_fixed", ok)
     for key in ("get_state", "serialize", "deserialize_ok", "set_state_ok"):
@@ -518,9 +523,9 @@ def test_cli_builds_native_fmu(tmp_path, capsys):
 
 
 def test_libcosim_runs_the_native_fmu(native_fmu, plant_fmu, paper, tmp_path):
-    """OSP libcosim (the SSP path of mrpquad_ctrl.ssp, unchanged) runs the native FMU: equal
+    """OSP libcosim (the SSP path of mrpquad_ctrl.cosim, unchanged) runs the native FMU: equal
     to the fmpy Jacobi master within 1e-9."""
-    from mrpquad_ctrl.ssp import libcosim_cosimulate
+    from mrpquad_ctrl.cosim import libcosim_cosimulate
 
     res = libcosim_cosimulate(native_fmu, plant_fmu, paper, t_final=10.0, dt=DT, substeps=10,
                               ssp_path=tmp_path / "native.ssp")

@@ -489,9 +489,11 @@ _CHILD = textwrap.dedent(r"""
                                   "q_state[1]", "q_state[2]", "q_state[3]", "q_state[4]",
                                   "w[1]", "w[2]", "w[3]"]]
         x1 = f.getReal(states)
+        n = len(log)  # outside the declared range |T| <= 1e6: refused when set (issue 19)
+        out["T_overflow"] = {"status": status(f.setReal, [vr["T"]], [1e308]),
+                             "messages": messages_since(n), "T": f.getReal([vr["T"]])}
         for label, name, value in [("T_nan", "T", float("nan")),
-                                   ("tau2_inf", "tau[2]", float("inf")),
-                                   ("T_overflow", "T", 1e308)]:
+                                   ("tau2_inf", "tau[2]", float("inf"))]:
             f.setReal([vr[name]], [value])
             n = len(log)
             st = status(f.doStep, 0.01, 0.01)
@@ -558,9 +560,10 @@ def test_non_finite_inputs_rejected_and_process_survives(unzipdir):
         assert r["status"] == 3, (label, r)
         assert any(needle in m[2] for m in r["messages"]), (label, r)
         assert r["unchanged"] and r["time"] == pytest.approx(0.01)
-    r = out["T_overflow"]  # finite input, non-finite result: step rejected with fmi2Discard
-    assert r["status"] == 2 and r["unchanged"], r
-    assert any(m[1] == "logStatusDiscard" for m in r["messages"]), r
+    r = out["T_overflow"]  # beyond the declared range: refused by fmi2SetReal, T kept
+    assert r["status"] == 3 and r["T"] == [pytest.approx(4.5126)], r
+    assert any("input T = 1e+308 is outside its declared range" in m[2]
+               for m in r["messages"]), r
     assert out["recovered"] == 0 and out["moved"]
     assert out["negative_step"] == 3 and out["negative_step_messages"]
     assert out["me_nan"]["status"] == 3

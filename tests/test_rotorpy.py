@@ -54,9 +54,13 @@ from rotorpy.vehicles.multirotor import Multirotor
 from scipy.spatial.transform import Rotation
 
 from mrpquad_ctrl import ControllerParams
-from mrpquad_ctrl.adapters.rotorpy import Controller, allocation_matrix, quad_params_from_vehicle
+from mrpquad_ctrl.adapters.rotorpy import (
+    Controller,
+    allocation_matrix,
+    drag_feedforward_of,
+    quad_params_from_vehicle,
+)
 from mrpquad_ctrl.errors import ParameterError
-from mrpquad_ctrl.tuning_rule import recommended_params
 from mrpquad_ctrl.vehicles import load_vehicle
 
 VEHICLES = {"crazyflie": CRAZYFLIE, "hummingbird": HUMMINGBIRD}
@@ -105,7 +109,9 @@ def test_default_gains_follow_the_tuning_rule():
     for name, qp in VEHICLES.items():
         c = Controller(qp)
         J = np.diag([qp["Ixx"], qp["Iyy"], qp["Izz"]])
-        assert c.params == recommended_params(qp["mass"], J, qp["tau_m"])
+        assert c.params == ControllerParams.recommended(qp["mass"], J, qp["tau_m"],
+                                                        **drag_feedforward_of(qp))
+        assert c.params.drag_lin[0] > 0.0 and c.params.tau_c == qp["tau_m"]
         # RotorPy's parameter files and the shipped presets agree
         np.testing.assert_allclose(c.params.as_array(),
                                    ControllerParams.for_vehicle(name).as_array(), rtol=1e-12)
@@ -134,6 +140,25 @@ def test_commands_are_the_laws_through_the_allocation():
         Controller({"mass": 1.0})
     with pytest.raises(ParameterError, match="ideal actuators"):
         quad_params_from_vehicle("paper")
+
+
+def test_reset_forgets_the_last_run():
+    """One Controller reused across runs: reset() clears the hybrid memory, the last sample
+    and the counters, so the second run equals a fresh controller's."""
+    qp = CRAZYFLIE
+    down = {"x": np.zeros(3), "v": np.zeros(3), "w": np.array([0.0, 3.0, 0.0]),
+            "q": Rotation.from_euler("x", 170, degrees=True).as_quat()}
+    c = Controller(qp)
+    for k in range(20):
+        c.update(0.01 * k, down, _hover().update(0.01 * k))
+    assert c.n_updates == 20 and c.last is not None and c.hybrid.memory.q_prev is not None
+    c.reset()
+    assert (c.n_updates, c.n_saturated, c.last) == (0, 0, None)
+    assert c.hybrid.memory == Controller(qp).hybrid.memory
+    a = c.update(0.0, down, _hover().update(0.0))
+    b = Controller(qp).update(0.0, down, _hover().update(0.0))
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
 
 
 @pytest.mark.parametrize("name", list(VEHICLES))
@@ -172,12 +197,16 @@ def test_ardrone2_preset_hovers_in_rotorpy():
 @pytest.mark.parametrize("name", ["crazyflie", pytest.param("hummingbird",
                                                              marks=pytest.mark.slow)])
 def test_tuning_rule_is_needed_on_the_crazyflie(name):
-    """Without the k_b scaling, or with the paper's k_p = 6, k_v = 3 at the 72 ms motor lag,
-    the Crazyflie diverges in RotorPy; the Hummingbird (5 ms) flies with both."""
+    """Rules 1 and 2 (size and lag): without the k_b scaling, or with the paper's k_p = 6,
+    k_v = 3 at the 72 ms motor lag, the Crazyflie diverges in RotorPy; the Hummingbird (5 ms)
+    flies with both. Checked with rules 3 and 4 off (no integral action, no lag
+    compensation), the gains these two rules were measured with."""
     qp = VEHICLES[name]
     J = np.diag([qp["Ixx"], qp["Iyy"], qp["Izz"]])
-    variants = {"k_b unscaled": recommended_params(qp["mass"], J, qp["tau_m"], k_b=0.001),
-                "k_p 6, k_v 3": recommended_params(qp["mass"], J, 0.0)}
+    off = {"k_i": 0.0, "tau_c": 0.0}
+    variants = {"k_b unscaled": ControllerParams.recommended(qp["mass"], J, qp["tau_m"],
+                                                             k_b=0.001, **off),
+                "k_p 6, k_v 3": ControllerParams.recommended(qp["mass"], J, 0.0, **off)}
     for label, prm in variants.items():
         r = fly(qp, Controller(qp, prm), _hover(), x0=[0.3, -0.2, -0.2])
         if name == "crazyflie":

@@ -36,8 +36,10 @@ from scipy.spatial.transform import Rotation
 
 import mrpquad_ctrl as mq
 from mrpquad_ctrl.errors import ParameterError, StateError
+from mrpquad_ctrl.params import ControllerParams
+from mrpquad_ctrl.scenarios import for_ideal_plant
 from mrpquad_ctrl.trajectory import Hover, PaperTrajectory
-from mrpquad_ctrl.tuning_rule import inertia_scale, position_gains, recommended_params
+from mrpquad_ctrl.tuning_rule import inertia_scale, position_gains
 from mrpquad_ctrl.vehicles import CONTROLLER_KEYS, list_vehicles, load_vehicle
 from mrpquad_models import quadrotor_iosys
 
@@ -89,16 +91,33 @@ def test_rotorpy_presets_match_rotorpys_files(name):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_controller_tables_are_the_tuning_rule(name):
+    """The realistic presets store no gains: for_vehicle gives the rule's for the file's mass,
+    inertia and tau_m (with the drag feed-forward of its rotor model); the paper body stores
+    the paper's gains (and no integral action)."""
     v = load_vehicle(name)
-    assert set(v.controller) == set(CONTROLLER_KEYS)
-    rule = recommended_params(v.mass, v.inertia, v.tau_m)
-    for k in CONTROLLER_KEYS:
-        assert v.controller[k] == pytest.approx(getattr(rule, k), rel=1e-12), k
+    assert set(v.controller) <= set(CONTROLLER_KEYS)
+    rule = ControllerParams.recommended(v.mass, v.inertia, v.tau_m, **v.drag_feedforward,
+                                        **v.controller)
     p = mq.ControllerParams.for_vehicle(name)
     assert p.m == v.mass
     np.testing.assert_array_equal(p.J, v.inertia_matrix)
-    for k in CONTROLLER_KEYS:
-        assert getattr(p, k) == v.controller[k]
+    assert p == rule
+    if name == "paper":
+        assert p == mq.ControllerParams() and not p.has_integral
+    else:
+        assert v.controller == {} and p.has_integral
+
+
+def test_a_preset_copy_with_another_rotor_lag_gets_gains_that_fit_it(tmp_path):
+    """The Hummingbird file with the Crazyflie's 72 ms motor lag: k_p, k_v follow the lag
+    (rule 2), where stored gains would have kept k_p = 6 (which fails there)."""
+    src = (Path(mq.__file__).parent / "vehicle_data" / "hummingbird.toml").read_text()
+    slow = tmp_path / "slow_hummingbird.toml"
+    slow.write_text(src.replace("tau_m = 0.005 ", "tau_m = 0.072 "))
+    assert load_vehicle(str(slow)).tau_m == 0.072
+    p = mq.ControllerParams.for_vehicle(str(slow))
+    assert (p.k_p, p.k_v) == pytest.approx((2.0, 1.0))
+    assert mq.ControllerParams.for_vehicle("hummingbird").k_p == 6.0
 
 
 def test_paper_preset_is_the_papers_parameters():
@@ -114,7 +133,7 @@ def test_tuning_rule_values():
     assert position_gains(0.0) == (6.0, 3.0) and position_gains(0.005) == (6.0, 3.0)
     assert position_gains(0.072) == pytest.approx((2.0, 1.0), rel=1e-12)
     assert position_gains(0.03) == pytest.approx((4.8, 2.4), rel=1e-12)
-    p = recommended_params(CF_M, CF_J, 0.072, k_theta=80.0)
+    p = ControllerParams.recommended(CF_M, CF_J, 0.072, k_theta=80.0)
     s = 1.43e-5 / 2.24e-3
     assert (p.k_q, p.k_omega, p.k_b, p.k_theta) == pytest.approx((s, 0.01 * s, 0.001 * s, 80))
     for bad in (-0.01, math.nan, math.inf, True):
@@ -145,7 +164,7 @@ def _edited(tmp_path, old, new):
     ("directions = [1, -1, 1, -1]", "directions = [1, 1, 1, -1]", "directions"),
     ("speed_max = 2500.0", "speed_max = -1.0", "speed_min < speed_max"),
     ("k_eta = 2.3e-8", "k_eta = nan", "k_eta must be finite"),
-    ("k_p = 2.0", "k_pp = 2.0", "unknown keys"),
+    ("[controller]\n", "[controller]\nk_pp = 2.0\n", "unknown keys"),
     ("[rotors]", "[rotor]", "missing table \\[rotors\\]"),
     ("tau_m = 0.072", "tau_m = [0.072]", "tau_m must be a number"),
     ("mass = 0.03 ", "mass = ", "not valid TOML"),
@@ -164,7 +183,7 @@ def test_vehicle_file_path_loads(tmp_path):
 
 def test_vehicles_module_imports_no_numba():
     code = ("import sys, mrpquad_ctrl.vehicles, mrpquad_ctrl.tuning_rule as t; "
-            "t.recommended_params(0.5, [1e-3, 1e-3, 2e-3]); "
+            "mrpquad_ctrl.params.ControllerParams.recommended(0.5, [1e-3, 1e-3, 2e-3]); "
             "mrpquad_ctrl.params.ControllerParams.for_vehicle('crazyflie'); "
             "assert 'numba' not in sys.modules, 'numba imported'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
@@ -205,7 +224,9 @@ def test_presets_converge_on_the_ideal_plant(name):
     and from 179 deg of roll, and the paper's trajectory (thresholds ~3x the measured
     values of the module docstring)."""
     v = load_vehicle(name)
-    prm = mq.ControllerParams.for_vehicle(name)
+    # the ideal plant has no drag and no rotors: no drag feed-forward (D12), no lag
+    # compensation (D13)
+    prm = for_ideal_plant(mq.ControllerParams.for_vehicle(name))
     plant = quadrotor_iosys(m=v.mass, J=v.inertia_matrix)
     flipped = Rotation.from_euler("x", 179, degrees=True).as_quat(scalar_first=True)
     runs = [(Hover(position=(0.0, 0.0, 1.0)), mq.initial_state(p=(0.5, -0.3, 0.6), yaw=0.5),

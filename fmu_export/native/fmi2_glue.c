@@ -209,7 +209,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
         say(c, fmi2Error, "fmi2SetupExperiment: startTime %g is not finite", startTime);
         return fmi2Error;
     }
-    c->s.d.start_time = startTime;
+    c->s.d.start_time = c->s.d.time = startTime;
     return fmi2OK;
 }
 
@@ -441,12 +441,12 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
     char msg[768];
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!c) return fmi2Error;
-    if (mrpq_do_step(&c->s, currentCommunicationPoint, communicationStepSize, msg,
-                     sizeof(msg))) {
-        say(c, fmi2Discard, "%s", msg);
-        return fmi2Discard;
+    switch (mrpq_do_step(&c->s, currentCommunicationPoint, communicationStepSize, msg,
+                         sizeof(msg))) {
+    case 0: return fmi2OK;
+    case 2: say(c, fmi2Error, "%s", msg); return fmi2Error; /* time went backwards */
+    default: say(c, fmi2Discard, "%s", msg); return fmi2Discard;
     }
-    return fmi2OK;
 }
 
 static fmi2Status no_status(fmi2Component comp, const void *value) {

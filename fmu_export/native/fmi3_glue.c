@@ -356,6 +356,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
     if (lastSuccessfulTime) *lastSuccessfulTime = c->s.d.time;
+    if (failed == 2) { /* time went backwards */
+        say(c, fmi3Error, "%s", msg);
+        return fmi3Error;
+    }
     if (failed) say(c, fmi3Discard, "%s", msg);
     return failed ? fmi3Discard : fmi3OK;
 }

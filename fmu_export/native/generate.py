@@ -4,7 +4,7 @@ Nothing of the math is written in C by hand. This module traces, with CasADi ``S
 and ``NUMBA_DISABLE_JIT=1`` (the compiled kernels then run as plain Python on whatever
 scalars they get):
 
-``mrpq_step(x[13], r[25], h, P[N_PARAM], rule_paper) -> (y[9], law[74])``
+``mrpq_step(x[13], r[25], z[N_Z], h, P[N_PARAM], rule_paper) -> (y[9], law[N_LAW_OUT])``
     :func:`hybrid_sample`: one sample of :meth:`mrpquad_ctrl.HybridController.update` after
     the sign lift -- :func:`mrpquad_ctrl.law.law_kernel` (eqs 12-34) in the set ``h`` (0: the
     shortest set, chosen inside the kernel), again in the other set, and the decision of
@@ -62,7 +62,7 @@ def normalise(text: str) -> str:
 
 
 # ------------------------------------------------------------------------------ tracing
-def hybrid_sample(x, r, h, P, rule_paper, if_else):
+def hybrid_sample(x, r, z, h, P, rule_paper, if_else):
     """One hybrid sample, eqs (12)-(35), on any scalars (floats or CasADi ``SX``).
 
     The composition :meth:`mrpquad_ctrl.HybridController.update` performs after the sign
@@ -74,6 +74,9 @@ def hybrid_sample(x, r, h, P, rule_paper, if_else):
         Measured state ``p, v, q, w`` (q already lifted).
     r : sequence of 25 scalars
         Reference sample (qr already lifted).
+    z : sequence of N_Z scalars
+        Controller states ``xi, zeta, u_act`` of the sample (D11, D13; integrated by ``model.c``
+        from the previous sample's ``dz``, as :func:`mrpquad_ctrl.hybrid.hybrid_step_kernel`).
     h : scalar
         MRP set in force, +1 or -1; 0 picks the shortest set (``|theta_err| <= 1``).
     P : sequence of N_PARAM scalars
@@ -97,10 +100,10 @@ def hybrid_sample(x, r, h, P, rule_paper, if_else):
     from mrpquad_ctrl.law import LAW_SLICE, N_LAW_OUT, law_kernel
 
     here = [0.0] * N_LAW_OUT
-    law_kernel(x, r, h, P, here)
+    law_kernel(x, r, z, h, P, here)
     hh = here[LAW_SLICE["h"].start]
     other = [0.0] * N_LAW_OUT
-    law_kernel(x, r, -hh, P, other)
+    law_kernel(x, r, z, -hh, P, other)
     th = LAW_SLICE["theta_err"].start
     v2 = LAW_SLICE["V2"].start
     t0, t1, t2 = here[th:th + 3]
@@ -131,19 +134,21 @@ def _functions():
     """The CasADi Functions of the module docs (JIT must be disabled)."""
     import casadi as ca
 
+    from mrpquad_ctrl.law import N_Z
     from mrpquad_ctrl.params import PARAM_LAYOUT
     from mrpquad_ctrl.signals import N_REF, N_STATE
     from mrpquad_ctrl.trajectory import Hover, PaperTrajectory
 
     x = ca.SX.sym("x", N_STATE)
     r = ca.SX.sym("r", N_REF)
+    z = ca.SX.sym("z", N_Z)
     h = ca.SX.sym("h")
     P = ca.SX.sym("P", len(PARAM_LAYOUT))
     rule = ca.SX.sym("rule_paper")
-    y, law = hybrid_sample(ca.vertsplit(x), ca.vertsplit(r), h, ca.vertsplit(P), rule,
-                           ca.if_else)
-    step = ca.Function("mrpq_step", [x, r, h, P, rule], [ca.vertcat(*y), ca.vertcat(*law)],
-                       ["x", "r", "h", "P", "rule_paper"], ["y", "law"])
+    y, law = hybrid_sample(ca.vertsplit(x), ca.vertsplit(r), ca.vertsplit(z), h,
+                           ca.vertsplit(P), rule, ca.if_else)
+    step = ca.Function("mrpq_step", [x, r, z, h, P, rule], [ca.vertcat(*y), ca.vertcat(*law)],
+                       ["x", "r", "z", "h", "P", "rule_paper"], ["y", "law"])
     t = ca.SX.sym("t")
     out = _Sample(N_REF)
     PaperTrajectory()._fill(t, out, ca.cos, ca.sin)
@@ -193,8 +198,8 @@ def guid_of(law_c: str) -> str:
 
 def _interface_h(law_c: str) -> str:
     from mrpquad_ctrl.fmi import CODES, MODEL_NAME, VARIABLES, code_of
-    from mrpquad_ctrl.law import N_LAW_OUT, QUAT_TOL
-    from mrpquad_ctrl.params import PARAM_LAYOUT, POSITIVE_FIELDS
+    from mrpquad_ctrl.law import LAW_SLICE, N_LAW_OUT, N_Z, QUAT_TOL
+    from mrpquad_ctrl.params import NONNEGATIVE_FIELDS, PARAM_LAYOUT, POSITIVE_FIELDS
     from mrpquad_ctrl.signals import N_REF, N_STATE
     from mrpquad_ctrl.trajectory import PaperTrajectory
 
@@ -209,6 +214,8 @@ def _interface_h(law_c: str) -> str:
         f"#define MRPQ_N_STATE {N_STATE}", f"#define MRPQ_N_REF {N_REF}",
         f"#define MRPQ_N_LAW {N_LAW_OUT}", f"#define MRPQ_N_Y {len(Y_LAYOUT)}",
         f"#define MRPQ_N_P {len(PARAM_LAYOUT)}",
+        f"#define MRPQ_N_Z {N_Z} /* integral-action states (mrpquad_ctrl.law.Z_BLOCKS) */",
+        f"#define MRPQ_LAW_DZ {LAW_SLICE['dz'].start} /* their rate in the law output */",
         f"#define MRPQ_QUAT_TOL {QUAT_TOL!r} /* mrpquad_ctrl.law.QUAT_TOL */",
         (f"#define MRPQ_PAPER_MAX_ACCEL {PaperTrajectory().max_accel()!r} "
          "/* PaperTrajectory().max_accel(), m/s2 */"),
@@ -251,7 +258,18 @@ def _interface_h(law_c: str) -> str:
               + ", ".join(_c_ident(n) for n in POSITIVE_FIELDS) + "};",
               ("#define MRPQ_N_POSITIVE ((int)(sizeof(MRPQ_POSITIVE_VR) / "
                "sizeof(MRPQ_POSITIVE_VR[0])))"),
+              ("/* parameters that must be finite and >= 0 (NONNEGATIVE_FIELDS and the drag "
+               "vectors) */"),
+              "static const int MRPQ_NONNEG_VR[] = {"
+              + ", ".join(_c_ident(n) for n in (
+                  *NONNEGATIVE_FIELDS, *(f"{v}{k}" for v in ("drag_lin", "drag_quad")
+                                         for k in range(3)))) + "};",
+              ("#define MRPQ_N_NONNEG ((int)(sizeof(MRPQ_NONNEG_VR) / "
+               "sizeof(MRPQ_NONNEG_VR[0])))"),
               f"#define MRPQ_P_YAW_PAPER {PARAM_LAYOUT.index('yaw_paper')}",
+              f"#define MRPQ_P_TAU_C {PARAM_LAYOUT.index('tau_c')}",
+              f"#define MRPQ_P_M {PARAM_LAYOUT.index('m')}",
+              f"#define MRPQ_P_G {PARAM_LAYOUT.index('g')}",
               f"#define MRPQ_YAW_PAPER_CODE {code_of('YawRate', 'paper')}",
               f"#define MRPQ_RULE_PAPER_CODE {code_of('JumpRule', 'paper')}",
               ""]

@@ -106,6 +106,14 @@ int mrpq_validate(MrpqData *d, char *msg, size_t len) {
             return 1;
         }
     }
+    for (k = 0; k < MRPQ_N_NONNEG; k++) {
+        const double v = d->real[MRPQ_NONNEG_VR[k]];
+        if (!(isfinite(v) && v >= 0.0)) {
+            snprintf(msg, len, "%s must be finite and >= 0, got %g",
+                     MRPQ_VARS[MRPQ_NONNEG_VR[k]].name, v);
+            return 1;
+        }
+    }
     if (!(d->real[VR_k_v] < 4.0)) {
         snprintf(msg, len, "k_v must satisfy 0 < k_v < 4 (W in eq 22 is positive definite "
                  "only then), got %g", d->real[VR_k_v]);
@@ -198,11 +206,12 @@ static void lift(double q[4], const double *prev) {
 
 int mrpq_sample(MrpqData *d, double t, int commit, char *msg, size_t len) {
     double x[MRPQ_N_STATE], r[MRPQ_N_REF], y[MRPQ_N_Y], law[MRPQ_N_LAW], h, rule;
+    double z[MRPQ_N_Z];
     const double *arg[mrpq_step_SZ_ARG + 1];
     double *res[mrpq_step_SZ_RES + 1];
     casadi_int iw[mrpq_step_SZ_IW + 1];
     double w[mrpq_step_SZ_W + 1];
-    int jumped;
+    int jumped, k;
 
     if (d->params_dirty && mrpq_validate(d, msg, len)) return MRPQ_BAD_PARAMETER;
     memcpy(x, &d->real[VR_p_1], sizeof(x));
@@ -212,11 +221,23 @@ int mrpq_sample(MrpqData *d, double t, int commit, char *msg, size_t len) {
     lift(r + 15, d->have_prev ? d->qr_prev : NULL);
     h = d->h ? d->h : d->integer[VR_mrp_set_start];
     rule = d->rule_paper;
+    /* integral-action states (D11): forward Euler from the last sample, as
+     * mrpquad_ctrl.hybrid.hybrid_step_kernel */
+    for (k = 0; k < MRPQ_N_Z; k++) {
+        /* mrpquad_ctrl.law.z_step: the actuator model (k >= 6) by its exact ZOH step */
+        const double dt = t - d->t_prev, tc = d->P[MRPQ_P_TAU_C];
+        const double step = (k >= 6 && tc > 0.0) ? -tc * expm1(-dt / tc) : dt;
+        z[k] = d->have_prev ? d->z[k] + d->dz[k] * step : d->z[k];
+    }
+    if (!d->have_prev && d->P[MRPQ_P_TAU_C] > 0.0 && z[6] == 0.0) {
+        z[6] = d->P[MRPQ_P_M] * d->P[MRPQ_P_G]; /* the actuator model starts at hover */
+    }
     arg[0] = x;
     arg[1] = r;
-    arg[2] = &h;
-    arg[3] = d->P;
-    arg[4] = &rule;
+    arg[2] = z;
+    arg[3] = &h;
+    arg[4] = d->P;
+    arg[5] = &rule;
     res[0] = y;
     res[1] = law;
     mrpq_step(arg, res, iw, w, 0);
@@ -242,6 +263,9 @@ int mrpq_sample(MrpqData *d, double t, int commit, char *msg, size_t len) {
         d->n_jumps += jumped;
         memcpy(d->q_prev, x + 6, sizeof(d->q_prev));
         memcpy(d->qr_prev, r + 15, sizeof(d->qr_prev));
+        memcpy(d->z, z, sizeof(d->z));
+        memcpy(d->dz, law + MRPQ_LAW_DZ, sizeof(d->dz));
+        d->t_prev = t;
         d->have_prev = 1;
     }
     return MRPQ_OK;
@@ -255,7 +279,8 @@ static int check_data(const MrpqData *d, char *msg, size_t len) {
         return 0;
     }
     if (!all_finite(d->q_prev, 4) || !all_finite(d->qr_prev, 4) || !isfinite(d->start_time) ||
-        !isfinite(d->time)) {
+        !isfinite(d->time) || !all_finite(d->z, MRPQ_N_Z) || !all_finite(d->dz, MRPQ_N_Z) ||
+        !isfinite(d->t_prev)) {
         snprintf(msg, len, "previous quaternions or start time not finite");
         return 0;
     }
@@ -325,6 +350,12 @@ int mrpq_do_step(MrpqSnapshot *s, double t, double dt, char *msg, size_t len) {
         snprintf(msg, len, "doStep discarded: communication step size must be a finite "
                  "number > 0 at a finite time, got t = %g, h = %g", t, dt);
         return 1;
+    }
+    if (t < s->d.time - 1e-9 * fmax(1.0, fabs(s->d.time))) {
+        snprintf(msg, len, "doStep at t = %.9g s refused: a step must start at the last "
+                 "communication point t = %.9g s (time cannot go backwards; restore an FMU "
+                 "state to repeat a step)", t, s->d.time);
+        return 2;
     }
     if (mrpq_sample(&s->d, t, 1, why, sizeof(why)) != MRPQ_OK) {
         snprintf(msg, len, "doStep at t = %.6g s discarded: %s (outputs and memory "

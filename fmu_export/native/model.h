@@ -24,6 +24,9 @@ typedef struct {
     int h;             /* MRP set in force: +1, -1, 0 not chosen yet */
     int n_jumps;
     int have_prev;     /* q_prev / qr_prev hold the last sample */
+    double z[MRPQ_N_Z];  /* integral-action states used at the last sample (D11) */
+    double dz[MRPQ_N_Z]; /* their rate there: the next sample uses z + dz (t - t_prev) */
+    double t_prev;       /* time of the last sample (valid with have_prev) */
     double q_prev[4];  /* measured quaternion of the last sample, after the sign lift */
     double qr_prev[4]; /* reference quaternion of the last sample, after the sign lift */
     int have_output;   /* the outputs hold a computed sample (else: hover thrust m g) */
@@ -87,7 +90,8 @@ int mrpq_exit_initialization(MrpqSnapshot *s, char *msg, size_t len, char *warn,
                              size_t wlen);
 
 /* One communication step [t, t + dt): 0 done, else 1 with msg (step discarded: outputs and
- * memory unchanged). */
+ * memory unchanged), or 2 with msg if t is before the last communication point (an error:
+ * time cannot go backwards). */
 int mrpq_do_step(MrpqSnapshot *s, double t, double dt, char *msg, size_t len);
 
 /* Initialization preview (no memory committed); 1 with a warning in msg if the outputs

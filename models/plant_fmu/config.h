@@ -88,6 +88,9 @@ static const double PARAM_DEFAULTS[N_PARAMS] = {DEFAULT_M, DEFAULT_JXX, DEFAULT_
                                                 DEFAULT_JZZ, 0.0, 0.0, 0.0, DEFAULT_G,
                                                 DEFAULT_K_NORM};
 static const double INPUT_DEFAULTS[N_INPUTS] = {DEFAULT_T, 0.0, 0.0, 0.0};
+/* Declared input range |u| <= INPUT_MAX_ABS (min/max in modelDescription.xml): fmi2SetReal
+ * refuses a finite value outside it. */
+static const double INPUT_MAX_ABS[N_INPUTS] = {1e6, 1e6, 1e6, 1e6};
 /* q0 = identity, all other initial states zero */
 static const double X0_DEFAULTS[N_STATES] = {0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0};
 

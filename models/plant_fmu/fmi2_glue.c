@@ -522,8 +522,15 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     d = &c->d;
     for (i = 0; i < nvr; i++) {
         const fmi2ValueReference r = vr[i];
-        if (r >= VR_INPUT && r < VR_PARAM) { /* inputs: any time (checked when used) */
-            d->u[r - VR_INPUT] = value[i];
+        if (r >= VR_INPUT && r < VR_PARAM) { /* inputs: any time (non-finite: at doStep) */
+            const size_t k = r - VR_INPUT;
+            if (isfinite(value[i]) && fabs(value[i]) > INPUT_MAX_ABS[k]) {
+                log_msg(c, fmi2Error, "fmi2SetReal: input %s = %g is outside its declared "
+                        "range [%g, %g]; value not set", INPUT_NAMES[k], value[i],
+                        -INPUT_MAX_ABS[k], INPUT_MAX_ABS[k]);
+                return fmi2Error;
+            }
+            d->u[k] = value[i];
             continue;
         }
         if (r >= VR_PARAM && r < VR_REAL_END) { /* fixed parameters */
@@ -875,6 +882,12 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
         communicationStepSize < 0.0) {
         log_msg(c, fmi2Error, "fmi2DoStep: invalid communication point %g or step size %g",
                 currentCommunicationPoint, communicationStepSize);
+        return fmi2Error;
+    }
+    if (currentCommunicationPoint < d->time - 1e-9 * fmax(1.0, fabs(d->time))) {
+        log_msg(c, fmi2Error, "fmi2DoStep: a step must start at the last communication "
+                "point t = %.9g s, got t = %.9g s (time cannot go backwards; restore an FMU "
+                "state to repeat a step)", d->time, currentCommunicationPoint);
         return fmi2Error;
     }
     if (!d->params_ok || d->substeps < 1 || d->substeps > MAX_SUBSTEPS) {

@@ -202,19 +202,19 @@
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="T" valueReference="30" description="Total thrust along the body z axis, held over each communication step (start: hover thrust m g for the default m, g)" causality="input" variability="continuous">
-      <Real unit="N" start="4.5126"/>
+      <Real unit="N" start="4.5126" min="-1e6" max="1e6"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="tau[1]" valueReference="31" description="Body torque about body x axis, held over each communication step; Python contract tau[0]" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" start="0.0" min="-1e6" max="1e6"/>
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="tau[2]" valueReference="32" description="Body torque about body y axis, held over each communication step; Python contract tau[1]" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" start="0.0" min="-1e6" max="1e6"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="tau[3]" valueReference="33" description="Body torque about body z axis, held over each communication step; Python contract tau[2]" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" start="0.0" min="-1e6" max="1e6"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="m" valueReference="34" description="Mass (&gt; 0)" causality="parameter" variability="fixed" initial="exact">

@@ -76,6 +76,9 @@ static const double PARAM_DEFAULTS[N_PARAMS] = {
     0.0, 0.0, 0.0, 0.0,                                          /* rotor_z */
     1.0, -1.0, 1.0, -1.0};                                       /* rotor_dir */
 static const double INPUT_DEFAULTS[N_INPUTS] = {4.5126, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+/* Declared input range |u| <= INPUT_MAX_ABS (the modelDescription's min/max, written from
+ * INPUT_MAX_ABS of realistic_fmu_build.py): fmi2SetReal refuses a finite value outside it. */
+static const double INPUT_MAX_ABS[N_INPUTS] = {1e6, 1e6, 1e6, 1e6, 1e3, 1e3, 1e3};
 /* at rest, identity attitude, rotors at hover speed */
 static const double X0_DEFAULTS[N_STATES] = {0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0,
                                              OMEGA_HOVER, OMEGA_HOVER, OMEGA_HOVER,

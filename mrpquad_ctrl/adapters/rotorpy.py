@@ -4,7 +4,13 @@ RotorPy (PyPI ``rotorpy``, MIT) simulates multirotors with rotor dynamics, rotor
 parasitic drag; its controllers receive the true (or mocap) state and the trajectory's flat
 outputs and return a command dictionary read according to the vehicle's
 ``control_abstraction``. :class:`Controller` returns the same keys as RotorPy's own
-``SE3Control``, so it is a drop-in replacement for any abstraction:
+``SE3Control``. It flies the abstractions in which the vehicle applies the hybrid law's own
+thrust and torque -- ``cmd_motor_speeds``, ``cmd_motor_thrusts``, ``cmd_ctbm`` -- and refuses
+the others at construction (:data:`SUPPORTED_ABSTRACTIONS`): under ``cmd_ctbr``, ``cmd_ctatt``,
+``cmd_vel`` and ``cmd_acc`` RotorPy's own rate or attitude loop replaces the torque law (34)
+and the hybrid switch, so neither the global recovery nor the tracking of this law would be
+what flies (measured: ``cmd_ctbr`` ends the Crazyflie's run with OVER_SPEED, under
+``cmd_acc`` the Hummingbird's hover step ends 2 m off). The keys:
 
 ``cmd_motor_speeds`` (rad/s)
     The rotor speeds that produce ``T``, ``tau`` through the vehicle's allocation matrix
@@ -23,7 +29,7 @@ outputs and return a command dictionary read according to the vehicle's
 RotorPy's state is ``x, v`` (inertial), ``q`` body -> world **scalar last**, ``w`` body rate;
 its flat outputs are ``x, x_dot, x_ddot, x_dddot, x_ddddot, yaw, yaw_dot, yaw_ddot``
 (:func:`mrpquad_ctrl.flat.reference_from_flat`). With ``params=None`` the gains come from
-:func:`mrpquad_ctrl.tuning_rule.recommended_params` with the vehicle's mass, inertia and
+:meth:`ControllerParams.recommended <mrpquad_ctrl.params.ControllerParams.recommended>` with the vehicle's mass, inertia and
 rotor time constant.
 """
 
@@ -40,7 +46,16 @@ from ..hybrid import HybridController, HybridUpdate
 from ..law import LAW_SLICE
 from ..params import ControllerParams
 from ..rotations import quat_scalar_first, quat_scalar_last
-from ..tuning_rule import recommended_params
+
+#: RotorPy control abstractions in which the vehicle applies the law's T and tau.
+SUPPORTED_ABSTRACTIONS = ("cmd_motor_speeds", "cmd_motor_thrusts", "cmd_ctbm")
+#: Abstractions whose RotorPy-side loop would replace the law (refused, with the reason).
+REFUSED_ABSTRACTIONS = {
+    "cmd_ctbr": "RotorPy's body-rate loop would replace the torque law (34)",
+    "cmd_ctatt": "RotorPy's attitude loop would replace the hybrid MRP attitude law (32)-(35)",
+    "cmd_vel": "RotorPy's velocity and attitude loops would replace the whole law",
+    "cmd_acc": "RotorPy's attitude loop would replace the hybrid MRP attitude law (32)-(35)",
+}
 
 _REQUIRED = ("mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "rotor_pos", "rotor_directions",
              "k_eta", "k_m", "rotor_speed_min", "rotor_speed_max")
@@ -131,6 +146,30 @@ def quad_params_from_vehicle(vehicle, **extra) -> dict:
     return qp
 
 
+def drag_feedforward_of(quad_params: Mapping) -> dict:
+    """The law's drag feed-forward (D12) from a RotorPy vehicle's aerodynamic coefficients.
+
+    Parameters
+    ----------
+    quad_params : mapping
+        RotorPy ``quad_params``: ``mass``, ``k_eta``, ``num_rotors`` (default 4) and, when
+        present, ``k_d``, ``k_z`` (rotor H-force, kg/rad), ``c_Dx, c_Dy, c_Dz`` (parasitic,
+        kg/m); missing coefficients count as 0.
+
+    Returns
+    -------
+    dict
+        ``drag_lin = n w_hover (k_d, k_d, k_z) / m`` (1/s), ``drag_quad = c_D / m`` (1/m).
+    """
+    m = float(quad_params["mass"])
+    n = int(quad_params.get("num_rotors", 4))
+    w_h = math.sqrt(m * 9.81 / (n * float(quad_params["k_eta"])))
+    k_d, k_z = float(quad_params.get("k_d", 0.0)), float(quad_params.get("k_z", 0.0))
+    c = [float(quad_params.get(k, 0.0)) / m for k in ("c_Dx", "c_Dy", "c_Dz")]
+    return {"drag_lin": (n * w_h * k_d / m, n * w_h * k_d / m, n * w_h * k_z / m),
+            "drag_quad": tuple(c)}
+
+
 class Controller:
     """RotorPy controller running :class:`~mrpquad_ctrl.HybridController`.
 
@@ -141,10 +180,14 @@ class Controller:
         ``rotorpy.vehicles.crazyflie_params.quad_params``): mass, inertia, rotor geometry,
         ``k_eta``, ``k_m``, rotor speed limits and (for ``params=None``) ``tau_m``.
     params : ControllerParams, optional
-        Gains and model. Default :func:`~mrpquad_ctrl.tuning_rule.recommended_params` of the
-        vehicle's ``mass``, inertia and ``tau_m``.
+        Gains and model. Default :meth:`~mrpquad_ctrl.params.ControllerParams.recommended` of
+        the vehicle's ``mass``, inertia and ``tau_m``, with the drag feed-forward of its
+        aerodynamic coefficients (:func:`drag_feedforward_of`).
     mrp_set, jump_rule, max_jumps
         Passed to :class:`~mrpquad_ctrl.HybridController`.
+    control_abstraction : str
+        The vehicle's ``control_abstraction`` (RotorPy's ``Multirotor`` argument), one of
+        :data:`SUPPORTED_ABSTRACTIONS`; the others raise ParameterError with the reason.
 
     Attributes
     ----------
@@ -158,14 +201,26 @@ class Controller:
 
     def __init__(self, quad_params: Mapping, params: ControllerParams | None = None, *,
                  mrp_set: int | None = None, jump_rule: str | None = None,
-                 max_jumps: int | None = None) -> None:
+                 max_jumps: int | None = None,
+                 control_abstraction: str = "cmd_motor_speeds") -> None:
+        if control_abstraction in REFUSED_ABSTRACTIONS:
+            raise ParameterError(
+                f"control_abstraction {control_abstraction!r} is not supported: "
+                f"{REFUSED_ABSTRACTIONS[control_abstraction]}; use one of "
+                f"{SUPPORTED_ABSTRACTIONS}, in which the vehicle applies the law's thrust "
+                f"and torque")
+        if control_abstraction not in SUPPORTED_ABSTRACTIONS:
+            raise ParameterError(f"unknown control_abstraction {control_abstraction!r}; "
+                                 f"supported: {SUPPORTED_ABSTRACTIONS}")
+        self.control_abstraction = control_abstraction
         missing = [k for k in _REQUIRED if k not in quad_params]
         if missing:
             raise ParameterError(f"quad_params lacks {missing} (a RotorPy vehicle dictionary "
                                  f"such as rotorpy.vehicles.crazyflie_params.quad_params)")
         if params is None:
-            params = recommended_params(float(quad_params["mass"]), inertia_of(quad_params),
-                                        float(quad_params.get("tau_m", 0.0)))
+            params = ControllerParams.recommended(
+                float(quad_params["mass"]), inertia_of(quad_params),
+                float(quad_params.get("tau_m", 0.0)), **drag_feedforward_of(quad_params))
         self.hybrid = HybridController(params, mrp_set=mrp_set, jump_rule=jump_rule,
                                        max_jumps=max_jumps)
         self._TM_to_f = np.linalg.inv(allocation_matrix(quad_params))
@@ -181,6 +236,19 @@ class Controller:
     def params(self) -> ControllerParams:
         """The controller's gains and model."""
         return self.hybrid.params
+
+    def reset(self) -> None:
+        """Forget the last run: hybrid memory (MRP set, jump count, quaternion lift, the
+        controller states of the integral action and the lag compensation), :attr:`last`
+        and the counters back to their state right after construction.
+
+        Call it between two ``env.run`` calls that reuse one controller object; otherwise
+        the second run starts with the first one's MRP set and quaternion signs.
+        """
+        self.hybrid.reset()
+        self.last = None
+        self.n_updates = 0
+        self.n_saturated = 0
 
     def update(self, t: float, state: Mapping, flat_output: Mapping) -> dict:
         """One controller sample (RotorPy's controller interface).

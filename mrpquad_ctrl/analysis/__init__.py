@@ -10,6 +10,7 @@ gives a JSON-ready dictionary)::
     model = loop_model(cl, trim)                # plant P (12 minimal states) and gain K
     m = loop_margins(input_loop(model, "T"))    # GM/PM (all crossings), disk, delay, |S|, |T|
     res = analyze_hover(...)                    # all of the above, continuous and 100 Hz
+    res.verdict                                 # margins against the floors (pass/fail)
 
 Conventions
 -----------
@@ -54,6 +55,12 @@ Disk margins are the balanced ones (skew 0) of ``ct.disk_margins``; the multi-lo
 margin perturbs all channels of a break point at once (mu upper bound, needs slycot; the
 channels are first split into their coupled groups, see :func:`multiloop_disk_margin`).
 
+*Verdict.* :func:`margin_verdict` judges every broken loop (balanced disk margin, delay
+margin in samples) and the multi-loop disk margins against :class:`MarginThresholds`
+(default 6 dB / 35 deg and 2 samples), on the sampled loop when there is one: see
+:mod:`.verdict`. ``analyze_hover(controller="lee_se3")`` puts the geometric SE(3) baseline
+in the same loop (:data:`LINEARIZABLE_CONTROLLERS`).
+
 *Sampled data.* The controller runs at ``dt`` (default 0.01 s) behind a zero-order hold.
 Because it has no states, the sampled loop is the ZOH discretisation of the 12-state plant
 closed with the same gain ``K``; an optional one-sample computational delay adds ``z^-1`` on
@@ -68,7 +75,7 @@ frequency (``z = -1``, real ``L``) is part of the discrete gain margins.
 Modules: :mod:`.trim` (closed loop, trim, linearization), :mod:`.poles`, :mod:`.loops` (loop
 models, broken loops, discretisation, w-plane), :mod:`.margins` (classical and disk margins),
 :mod:`.hover` (:func:`analyze_hover`), :mod:`.sweeps` (sensitivity studies), :mod:`.report`
-(report.json / report.md) and :mod:`.figures` (the only one using matplotlib). Every public
+(report.json / report.md), :mod:`.verdict` (margins against floors) and :mod:`.figures` (the only one using matplotlib). Every public
 name is re-exported here.
 """
 
@@ -98,10 +105,11 @@ from .margins import (
     loop_margins,
     multiloop_disk_margin,
 )
-from .poles import POLE_GROUPS, Pole, pole_table
+from .poles import POLE_GROUPS, Pole, pole_summary, pole_table
 from .report import build_report, render_markdown, write_report
 from .sweeps import SWEEP_DEFAULTS, SWEEP_RANGES, SweepPoint, sensitivity_sweeps, sweep, sweep_grids
 from .trim import (
+    LINEARIZABLE_CONTROLLERS,
     TRIM_TOL,
     Trim,
     closed_loop_jacobian,
@@ -110,10 +118,12 @@ from .trim import (
     linearize_closed_loop,
     trim_hover,
 )
+from .verdict import LoopVerdict, MarginThresholds, MarginVerdict, margin_verdict
 
 __all__ = [
     "DEFAULT_OMEGA",
     "INPUT_CHANNELS",
+    "LINEARIZABLE_CONTROLLERS",
     "MINIMAL_STATES",
     "OUTPUT_CHANNELS",
     "POLE_GROUPS",
@@ -126,6 +136,9 @@ __all__ = [
     "LinearizeInputError",
     "LoopMargins",
     "LoopModel",
+    "LoopVerdict",
+    "MarginThresholds",
+    "MarginVerdict",
     "Pole",
     "SampledAnalysis",
     "SweepPoint",
@@ -144,9 +157,11 @@ __all__ = [
     "loop_components",
     "loop_margins",
     "loop_model",
+    "margin_verdict",
     "multiloop_disk_margin",
     "output_loop",
     "output_loop_mimo",
+    "pole_summary",
     "pole_table",
     "render_markdown",
     "sensitivity_sweeps",

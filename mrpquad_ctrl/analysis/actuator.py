@@ -51,10 +51,14 @@ def controller_for(vehicle: str | Vehicle, gains: str = "vehicle") -> Controller
     gains : {"vehicle", "paper"}
         ``"vehicle"``: the preset's recommended gains; ``"paper"``: the paper's Section VI
         gains (k_p = 6, k_v = 3, k_q = 1, k_omega = 0.01, ...) with the vehicle's m and J.
+
+    Returns
+    -------
+    ControllerParams
     """
     v = _vehicle(vehicle)
     if gains == "vehicle":
-        return v.controller_params()
+        return ControllerParams.for_vehicle(v)
     if gains == "paper":
         return ControllerParams().replace(m=v.mass, J=v.inertia_matrix)
     raise ParameterError(f"gains must be one of {GAIN_SETS}, got {gains!r}")
@@ -68,6 +72,11 @@ def vehicle_plant(vehicle: str | Vehicle, **overrides):
     vehicle : str, path or Vehicle
     **overrides
         :class:`mrpquad_models.RotorcraftParams` fields to change (e.g. ``tau_m=0.05``, s).
+
+    Returns
+    -------
+    RealisticPlant
+        The plant block, named ``"plant"``.
 
     Raises
     ------
@@ -111,12 +120,14 @@ def analyze_vehicle_hover(vehicle: str | Vehicle, gains: str = "vehicle",
         Override of the rotor time constant (s).
     **kwargs
         Passed to :func:`~mrpquad_ctrl.analysis.analyze_hover` (``continuous``,
-        ``sampled``, ``outputs``, ``multiloop``, ``check_jacobian``, ``computation_delay``).
+        ``sampled``, ``outputs``, ``multiloop``, ``check_jacobian``, ``computation_delay``,
+        ``controller``, ``thresholds``).
 
     Returns
     -------
     HoverAnalysis
-        With ``vehicle`` set: name, source, gain set, rotor time constant (s), hover rotor
+        With ``vehicle`` set: name, source, gain set (for a baseline ``controller``, its own
+        default gains scaled to the vehicle's m and J), rotor time constant (s), hover rotor
         speed (rad/s), per-rotor thrust limits (N).
     """
     v = _vehicle(vehicle)
@@ -124,8 +135,11 @@ def analyze_vehicle_hover(vehicle: str | Vehicle, gains: str = "vehicle",
     prm = params if params is not None else controller_for(v, gains)
     res = analyze_hover(position, yaw, climb_rate, prm, plant, dt=dt, **kwargs)
     rp = plant.rotorcraft_params
-    info = {"name": v.name, "source": v.source,
-            "gains": "explicit" if params is not None else gains,
+    ctl = kwargs.get("controller", "mrp_hybrid")
+    label = "explicit" if params is not None else gains
+    if ctl != "mrp_hybrid":  # a baseline reads only m and J: its own gains, scaled
+        label = f"{ctl} default (scaled to m, J)"
+    info = {"name": v.name, "source": v.source, "gains": label,
             "tau_m": rp.tau_m, "hover_omega": rp.hover_omega,
             "omega_min": rp.omega_min, "omega_max": rp.omega_max,
             "f_min": rp.f_min, "f_max": rp.f_max}
@@ -158,12 +172,32 @@ class SampledVerdict:
     delay_channel: str
 
     def to_dict(self) -> dict:
+        """The fields as a JSON-friendly dictionary.
+
+        Returns
+        -------
+        dict
+        """
         return jsonable(self.__dict__)
 
 
 def verdict_of(poles_z, margins: dict, dt: float) -> SampledVerdict:
     """:class:`SampledVerdict` from sampled poles and the plant-input :class:`LoopMargins`
-    (``margins`` keyed by channel; ignored when a pole is on or outside the unit circle)."""
+    (``margins`` keyed by channel; ignored when a pole is on or outside the unit circle).
+
+    Parameters
+    ----------
+    poles_z : array_like
+        Sampled closed-loop poles.
+    margins : dict
+        Channel -> :class:`LoopMargins` of the plant-input loops.
+    dt : float
+        Sample period (s).
+
+    Returns
+    -------
+    SampledVerdict
+    """
     zmax = float(np.abs(poles_z).max())
     if zmax >= 1.0:
         return SampledVerdict(False, zmax, math.nan, "", math.nan, "")
@@ -175,7 +209,17 @@ def verdict_of(poles_z, margins: dict, dt: float) -> SampledVerdict:
 
 
 def sampled_verdict(res: HoverAnalysis) -> SampledVerdict:
-    """:class:`SampledVerdict` of an analysis with a sampled part (plant-input loops)."""
+    """:class:`SampledVerdict` of an analysis with a sampled part (plant-input loops).
+
+    Parameters
+    ----------
+    res : HoverAnalysis
+        An analysis with a sampled part.
+
+    Returns
+    -------
+    SampledVerdict
+    """
     if res.sampled is None:
         raise ValueError("the analysis has no sampled-data part")
     return verdict_of(res.sampled.model.closed_loop_poles(), res.sampled.margins,
@@ -190,6 +234,21 @@ def hover_recovery(res: HoverAnalysis, offset: float = 0.05, tilt_deg: float = 5
     ``dt``, from the trim displaced by ``offset`` (m, along x) and rolled by ``tilt_deg``,
     rotor speeds at the trim.
 
+    Parameters
+    ----------
+    res : HoverAnalysis
+        The analysis (its closed loop, trim and sample period).
+    offset : float
+        Initial position offset along x (m).
+    tilt_deg : float
+        Initial roll about x (deg).
+    t_final : float
+        Horizon (s).
+    tol : float
+        Final position error (m) below which the run counts as converged.
+    bound : float
+        Position error (m) the run may never exceed to count as converged.
+
     Returns
     -------
     dict
@@ -202,7 +261,9 @@ def hover_recovery(res: HoverAnalysis, offset: float = 0.05, tilt_deg: float = 5
     q = np.array([math.cos(a), math.sin(a), 0.0, 0.0])
     q0 = tr.states[6:10]
     x13 = initial_state(p=tr.states[0:3] + np.array([offset, 0.0, 0.0]), q=qmul(q0, q))
-    x0 = np.concatenate([x13, tr.states[13:]])
+    # plant states only (the controller's own states, if any, start afresh in the sampled
+    # controller: HybridController's actuator model at hover thrust, the estimates at zero)
+    x0 = np.concatenate([x13, tr.states[13:res.cl.plant.nstates]])
     sim = simulate_sampled(res.cl, x0, t_final, dt=dt)
     err = np.linalg.norm(sim.x[:, 0:3] - sim.ref[:, 0:3], axis=1)
     finite = err[np.isfinite(err)]
@@ -217,6 +278,19 @@ def tau_m_sweep(vehicle: str | Vehicle, taus: Sequence[float], gains: str = "pap
                 dt: float = 0.01,
                 progress: Callable[[float], None] | None = None) -> list[dict]:
     """Sampled-loop stability of the vehicle's hover against the rotor time constant.
+
+    Parameters
+    ----------
+    vehicle : str or Vehicle
+        A preset name, a TOML file or a loaded vehicle.
+    taus : sequence of float
+        Rotor time constants to try (s), increasing for :func:`stability_boundary`.
+    gains : {"paper", "vehicle"}
+        The gain set.
+    dt : float
+        Sample period (s).
+    progress : callable, optional
+        Called with the number of time constants done.
 
     Returns
     -------
@@ -234,7 +308,18 @@ def tau_m_sweep(vehicle: str | Vehicle, taus: Sequence[float], gains: str = "pap
 
 
 def stability_boundary(sweep: list[dict]) -> tuple[float | None, float | None]:
-    """``(last stable tau_m, first unstable tau_m)`` of an increasing :func:`tau_m_sweep`."""
+    """``(last stable tau_m, first unstable tau_m)`` of an increasing :func:`tau_m_sweep`.
+
+    Parameters
+    ----------
+    sweep : list of dict
+        A :func:`tau_m_sweep` over increasing time constants.
+
+    Returns
+    -------
+    (float or None, float or None)
+        The two time constants (s); None where the sweep has none.
+    """
     last = first = None
     for pt in sweep:
         if pt["stable"]:

@@ -23,7 +23,17 @@ STATE_COORDS: tuple[str, ...] = (*MINIMAL_STATES, "n")
 
 
 def qleft(a: np.ndarray) -> np.ndarray:
-    """Matrix Q(a) with ``a ⊗ b = Q(a) b`` (Hamilton, scalar first)."""
+    """Matrix Q(a) with ``a ⊗ b = Q(a) b`` (Hamilton, scalar first).
+
+    Parameters
+    ----------
+    a : (4,) ndarray
+        Scalar-first quaternion.
+
+    Returns
+    -------
+    (4, 4) ndarray
+    """
     a0, a1, a2, a3 = a
     return np.array([[a0, -a1, -a2, -a3],
                      [a1, a0, -a3, a2],
@@ -32,11 +42,33 @@ def qleft(a: np.ndarray) -> np.ndarray:
 
 
 def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a ⊗ b`` as ``Q(a) b`` (:func:`qleft`).
+
+    Parameters
+    ----------
+    a, b : (4,) ndarray
+        Scalar-first quaternions.
+
+    Returns
+    -------
+    (4,) ndarray
+    """
     return qleft(a) @ b
 
 
 def qexp_half(theta: np.ndarray) -> np.ndarray:
-    """``exp(theta / 2)``: unit quaternion of the rotation vector ``theta``."""
+    """``exp(theta / 2)``: unit quaternion of the rotation vector ``theta``.
+
+    Parameters
+    ----------
+    theta : (3,) ndarray
+        Rotation vector (rad).
+
+    Returns
+    -------
+    (4,) ndarray
+        Scalar first.
+    """
     ang = float(np.linalg.norm(theta))
     if ang < 1e-300:
         return np.array([1.0, 0.0, 0.0, 0.0])
@@ -52,7 +84,18 @@ def _finite_or_none(x: Any) -> float | None:
 
 
 def jsonable(obj: Any) -> Any:
-    """Recursively convert numpy / dataclass values into JSON-valid Python values."""
+    """Recursively convert numpy / dataclass values into JSON-valid Python values.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, numpy values, dataclasses.
+
+    Returns
+    -------
+    object
+        Dicts, lists, floats (NaN as None), ints, str, bool, None.
+    """
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -71,7 +114,21 @@ def jsonable(obj: Any) -> Any:
 
 
 def richardson_jacobian(f, x0: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Jacobian of ``f`` at ``x0``: central differences, one Richardson step (error O(h^4))."""
+    """Jacobian of ``f`` at ``x0``: central differences, one Richardson step (error O(h^4)).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> array``.
+    x0 : ndarray
+        Point of the Jacobian.
+    h : ndarray
+        Step per component of ``x0``.
+
+    Returns
+    -------
+    (m, n) ndarray
+    """
     x0 = np.asarray(x0, dtype=float)
     f0 = np.asarray(f(x0), dtype=float)
     J = np.empty((f0.size, x0.size))

@@ -14,8 +14,16 @@ from ..params import ControllerParams
 from .common import INPUT_CHANNELS, OUTPUT_CHANNELS, jsonable
 from .loops import LoopModel, discretize_loop_model, input_loop_mimo, loop_model, output_loop_mimo
 from .margins import all_loop_margins, multiloop_disk_margin
-from .poles import discrete_pole_table, pole_table
-from .trim import Trim, closed_loop_jacobian, hover_closed_loop, linearize_closed_loop, trim_hover
+from .poles import discrete_pole_table, pole_summary, pole_table
+from .trim import (
+    Trim,
+    closed_loop_jacobian,
+    controller_name,
+    hover_closed_loop,
+    linearize_closed_loop,
+    trim_hover,
+)
+from .verdict import MarginThresholds, MarginVerdict, margin_verdict
 
 
 def _match_rel_err(a: np.ndarray, b: np.ndarray) -> float:
@@ -84,16 +92,21 @@ class SampledAnalysis:
         dict
             Strict-JSON values (non-finite numbers as None): ``dt`` (s),
             ``computation_delay_samples``, ``poles_z`` and ``poles_s_equivalent`` (``[re,
-            im]`` pairs; the latter in 1/s), ``pole_table``, ``margins`` (channel -> margins)
-            and ``multiloop_disk_margins``.
+            im]`` pairs; the latter in 1/s), ``pole_table``, ``pole_summary``
+            (:func:`~.poles.pole_summary`), ``margins`` (channel -> margins)
+            and ``multiloop_disk_margins`` (with ``margins_applicable``; numbers null when
+            the sampled closed loop is unstable).
         """
         return jsonable({
             "dt": self.dt, "computation_delay_samples": self.delay,
             "poles_z": [list(p.z) for p in self.poles],
             "poles_s_equivalent": [[p.re, p.im] for p in self.poles],
             "pole_table": [p.to_dict() for p in self.poles],
+            "pole_summary": pole_summary(self.poles, self.dt),
             "margins": {k: m.to_dict() for k, m in self.margins.items()},
-            "multiloop_disk_margins": {k: m.to_dict() for k, m in self.multiloop.items()},
+            "multiloop_disk_margins": {
+                k: _applicable(m.to_dict(), bool(np.all(np.abs(self.poles_z()) < 1.0)))
+                for k, m in self.multiloop.items()},
         })
 
 
@@ -136,6 +149,9 @@ class HoverAnalysis:
     vehicle : dict or None
         Vehicle description set by :func:`~.actuator.analyze_vehicle_hover` (name, source, gain
         set, rotor data); None for :func:`analyze_hover` itself.
+    verdict : MarginVerdict or None
+        The margins against the thresholds (:func:`~.verdict.margin_verdict`), on the
+        sampled loop when computed, else on the continuous one; None when neither was.
     """
 
     cl: ClosedLoop
@@ -149,6 +165,7 @@ class HoverAnalysis:
     sampled: SampledAnalysis | None
     loop_check: dict
     vehicle: dict | None = None
+    verdict: MarginVerdict | None = None
 
     def poles_array(self) -> np.ndarray:
         """The closed-loop poles as an array.
@@ -167,19 +184,25 @@ class HoverAnalysis:
         Returns
         -------
         dict
-            Strict-JSON values (non-finite numbers as None): ``vehicle``,
-            ``operating_point``, ``controller_params``, ``plant_params``
+            Strict-JSON values (non-finite numbers as None): ``vehicle``, ``controller``
+            (:func:`controller_summary`), ``operating_point``, ``controller_params``
+            (the :class:`ControllerParams` the block was built from), ``plant_params``
             (:func:`plant_summary`), ``trim``, ``linearization`` (state, input and output
-            labels), ``poles`` (``[re, im]``, 1/s), ``pole_table``, ``jacobian_check``,
+            labels), ``poles`` (``[re, im]``, 1/s), ``pole_table``, ``pole_summary``
+            (:func:`~.poles.pole_summary`: unstable poles and the slowest stable mode in
+            words), ``jacobian_check``,
             ``loop_check``, ``controller_gain`` (``K``, 4 x 12), ``norm_mode``,
             ``margins_continuous``, ``margins_sampled``, ``margins`` (the continuous ones
             when computed, else the sampled ones, each tagged with its ``domain``),
-            ``multiloop_disk_margins`` (``continuous`` / ``sampled``) and ``sampled``.
+            ``multiloop_disk_margins`` (``continuous`` / ``sampled``; each margin with
+            ``margins_applicable``, its numbers null when that closed loop is unstable),
+            ``sampled`` and ``verdict`` (:meth:`MarginVerdict.to_dict`).
         """
         plant = plant_summary(self.cl.plant)
         k_norm = None if plant is None else plant["k_norm"]
         d = {
             "vehicle": self.vehicle,
+            "controller": controller_summary(self.cl),
             "operating_point": {"position": list(self.trim.position), "yaw": self.trim.yaw,
                                 "climb_rate": self.trim.climb_rate, "t": 0.0},
             "controller_params": self.cl.params.to_dict(),
@@ -190,6 +213,7 @@ class HoverAnalysis:
                               "outputs": list(self.linsys.output_labels)},
             "poles": [[p.re, p.im] for p in self.poles],
             "pole_table": [p.to_dict() for p in self.poles],
+            "pole_summary": pole_summary(self.poles),
             "jacobian_check": self.jacobian_check,
             "loop_check": self.loop_check,
             "controller_gain": {"inputs": list(OUTPUT_CHANNELS),
@@ -206,18 +230,67 @@ class HoverAnalysis:
         primary = cont if cont is not None else d["margins_sampled"]
         d["margins"] = {k: {**v, "domain": "continuous" if cont is not None else "sampled"}
                         for k, v in primary.items()}
+        cont_ok = bool(np.all(self.model.closed_loop_poles().real < 0.0))
         d["multiloop_disk_margins"] = {
             "continuous": None if self.multiloop is None else {
-                k: m.to_dict() for k, m in self.multiloop.items()},
+                k: _applicable(m.to_dict(), cont_ok) for k, m in self.multiloop.items()},
             "sampled": None if samp is None else samp["multiloop_disk_margins"]}
         d["sampled"] = samp
+        d["verdict"] = None if self.verdict is None else self.verdict.to_dict()
         return jsonable(d)
+
+
+def _applicable(dm: dict, stable: bool) -> dict:
+    """A multi-loop disk margin's JSON, its numbers null when the closed loop is unstable
+    (a disk margin measures the distance to instability of a stable loop)."""
+    if stable:
+        return {**dm, "margins_applicable": True}
+    return {**{k: None for k in dm}, "margins_applicable": False}
+
+
+def controller_summary(cl: ClosedLoop) -> dict:
+    """The controller of a closed loop for the report: name and the gains it uses.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The analysed closed loop.
+
+    Returns
+    -------
+    dict
+        ``name`` (``"mrp_hybrid"`` or a baseline), ``gains`` (name -> value: the MRP law's
+        ``k_p, k_v, k_theta, k_omega, k_q, k_b, M_p, M_v``; ``lee_se3``'s ``k_x, k_v, k_R,
+        k_Omega`` read from its block), ``m`` (kg) and ``J`` (kg m^2) of its model.
+    """
+    prm = cl.params
+    name = controller_name(cl)
+    if name == "lee_se3":
+        from ..baselines.common import N_PARAM
+
+        P = cl.ctrl.kernel_params
+        gains = dict(zip(("k_x", "k_v", "k_R", "k_Omega"),
+                         (float(v) for v in P[N_PARAM:N_PARAM + 4])))
+    else:
+        gains = {k: float(getattr(prm, k)) for k in
+                 ("k_p", "k_v", "k_theta", "k_omega", "k_q", "k_b", "M_p", "M_v")}
+    return jsonable({"name": name, "gains": gains, "m": prm.m, "J": prm.J})
 
 
 def plant_summary(plant: ct.NonlinearIOSystem) -> dict | None:
     """Physical data of a plant for the report: ``m`` (kg), ``J`` (kg m^2), ``g``, ``k_norm``
     and, for the realistic plant, its actuator (``tau_m`` s, hover rotor speed rad/s, per-rotor
-    thrust limits N); None for a plant that carries neither parameter set."""
+    thrust limits N); None for a plant that carries neither parameter set.
+
+    Parameters
+    ----------
+    plant : control.NonlinearIOSystem
+        The plant block.
+
+    Returns
+    -------
+    dict or None
+    """
     pp = getattr(plant, "plant_params", None)
     if pp is not None:
         return {"m": pp.m, "J": pp.J, "g": pp.g, "k_norm": pp.k_norm, "actuator": None}
@@ -236,7 +309,8 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
                   plant: ct.NonlinearIOSystem | None = None, *, continuous: bool = True,
                   sampled: bool = True, dt: float = 0.01, computation_delay: bool = False,
                   outputs: bool = True, multiloop: bool = True,
-                  check_jacobian: bool = True, omega=None) -> HoverAnalysis:
+                  check_jacobian: bool = True, omega=None, controller: str = "mrp_hybrid",
+                  thresholds: MarginThresholds | None = None) -> HoverAnalysis:
     """Trim, linearize and compute all margins at a hover operating point.
 
     Parameters
@@ -260,12 +334,18 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
         Frequency grid for continuous loops (rad/s); :data:`~.margins.DEFAULT_OMEGA`
         (1e-3 to 1e4 rad/s) when omitted. The sampled loops always use their own grid up to
         the Nyquist frequency ``pi / dt``.
+    controller : {"mrp_hybrid", "lee_se3"}
+        The controller in the loop (:func:`~.trim.hover_closed_loop`): the MRP law or the
+        geometric SE(3) baseline with its default gains scaled to ``params``' m and J.
+    thresholds : MarginThresholds, optional
+        Floors of the margin verdict (default :class:`~.verdict.MarginThresholds` ()).
 
     Returns
     -------
     HoverAnalysis
-        Trim, linearization, poles, loop model, margins and checks (``margins`` and
-        ``multiloop`` None without ``continuous``, ``sampled`` None without ``sampled``).
+        Trim, linearization, poles, loop model, margins, checks and the margin verdict
+        (``margins`` and ``multiloop`` None without ``continuous``, ``sampled`` None
+        without ``sampled``).
 
     Raises
     ------
@@ -294,12 +374,13 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         if int(computation_delay) not in (0, 1):
             raise ValueError(f"computation_delay must be 0/1 (bool), got {computation_delay!r}")
-    cl = hover_closed_loop(position, yaw, climb_rate, params, plant)
+    th = thresholds or MarginThresholds()
+    cl = hover_closed_loop(position, yaw, climb_rate, params, plant, controller=controller)
     trim = trim_hover(cl)
     lin = linearize_closed_loop(cl, trim)
     A = np.asarray(lin.A)
     q0 = trim.states[6:10]
-    poles = pole_table(A, q0, n_extra=trim.states.size - 13)
+    poles = pole_table(A, q0, n_extra=trim.states.size - 13, controller=controller)
     lam = np.linalg.eigvals(A)
     jc: dict[str, Any] = {}
     if check_jacobian:
@@ -322,7 +403,7 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
     samp = None
     if sampled:
         dmod = discretize_loop_model(model, dt, int(computation_delay))
-        dpoles = discrete_pole_table(dmod)
+        dpoles = discrete_pole_table(dmod, controller)
         dm = all_loop_margins(dmod, None, outputs)
         dml = {}
         if multiloop:
@@ -331,6 +412,17 @@ def analyze_hover(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float 
                 dml["output"] = multiloop_disk_margin(output_loop_mimo(dmod))
         samp = SampledAnalysis(dt=float(dt), delay=int(computation_delay), model=dmod,
                                poles=dpoles, margins=dm, multiloop=dml)
+    rp = getattr(cl.plant, "rotorcraft_params", None)
+    act = None if rp is None else f"rotor lag tau_m = {rp.tau_m:g} s"
+    if samp is not None:
+        verdict = margin_verdict(samp.margins, samp.multiloop, dmod.closed_loop_poles(),
+                                 dt=dt, discrete=True, computation_delay=samp.delay,
+                                 actuator=act, thresholds=th)
+    elif margins is not None:
+        verdict = margin_verdict(margins, ml, model.closed_loop_poles(), dt=dt,
+                                 discrete=False, actuator=act, thresholds=th)
+    else:
+        verdict = None
     return HoverAnalysis(cl=cl, trim=trim, linsys=lin, poles=poles, jacobian_check=jc,
                          model=model, margins=margins, multiloop=ml, sampled=samp,
-                         loop_check=loop_check)
+                         loop_check=loop_check, verdict=verdict)

@@ -5,12 +5,13 @@ the plant input and output (SISO and MIMO) and the w-plane map of discrete loops
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 
 from ..iosys import ClosedLoop
+from ..law import active_states, z_step
 from .common import (
     INPUT_CHANNELS,
     MINIMAL_STATES,
@@ -36,7 +37,19 @@ class LoopModel:
         before them); outputs the 12 measured coordinates (``C`` restricted to the first 12
         states is the identity up to differentiation error).
     K : ndarray, shape (4, 12)
-        Controller gain ``du = K dy`` (static; the reference is held at its t = 0 sample).
+        Controller gain ``du = K dy + Kc dz`` (its static part; the reference is held at its
+        t = 0 sample).
+    Ka, Kb, Kc : ndarray, shapes (nz, nz), (nz, 12), (4, nz)
+        The controller's own dynamics, ``dz' = Ka dz + Kb dy`` (continuous) or
+        ``dz[k+1] = Ka dz[k] + Kb dy[k]`` (discrete: the step of
+        :func:`mrpquad_ctrl.law.z_step`, as :class:`~mrpquad_ctrl.HybridController`
+        integrates them), for a law with controller states (D11, D13); empty (nz = 0) for
+        the paper's static law.
+    z_index : tuple of int
+        Which entries of the law's ``z`` these states are (:func:`~mrpquad_ctrl.law.
+        active_states`).
+    tau_c : float
+        The law's rotor-lag compensation time constant (s; 0 = off).
     dt : float or None
         Sampling period (None: continuous time).
     delay : int
@@ -64,6 +77,35 @@ class LoopModel:
     norm_pole: float = float("nan")
     norm_coupling: float = 0.0
     extra_states: tuple[str, ...] = ()
+    Ka: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    Kb: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    Kc: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
+    z_index: tuple[int, ...] = ()
+    tau_c: float = 0.0
+
+    @property
+    def n_ctrl(self) -> int:
+        """States of the controller (0, or 6 with integral action)."""
+        return self.Ka.shape[0]
+
+    def augmented(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Plant and controller states together, ``X = (x, z)``: ``(A_X, B_X, C_u)`` with
+        ``X' = A_X X + B_X u`` for the plant input ``u`` and the controller's command
+        ``u_ctrl = C_u X`` (its measurement taken from the plant's output).
+
+        Returns
+        -------
+        A_X, B_X, C_u : ndarray
+            Shapes (n + nz, n + nz), (n + nz, 4), (4, n + nz).
+        """
+        n, nz = self.A.shape[0], self.n_ctrl
+        A_X = np.zeros((n + nz, n + nz))
+        A_X[:n, :n] = self.A
+        A_X[n:, :n] = self.Kb @ self.C
+        A_X[n:, n:] = self.Ka
+        B_X = np.vstack([self.B, np.zeros((nz, self.B.shape[1]))])
+        C_u = np.hstack([self.K @ self.C, self.Kc])
+        return A_X, B_X, C_u
 
     @property
     def n_minimal(self) -> int:
@@ -77,8 +119,10 @@ class LoopModel:
 
     @property
     def A_cl(self) -> np.ndarray:
-        """Closed-loop state matrix ``A + B K C``."""
-        return self.A + self.B @ self.K @ self.C
+        """Closed-loop state matrix ``A + B K C`` (plant and controller states, ``A_X + B_X
+        C_u`` of :meth:`augmented`, with integral action)."""
+        A_X, B_X, C_u = self.augmented()
+        return A_X + B_X @ C_u
 
     def plant(self) -> ct.StateSpace:
         """The plant as a named ``StateSpace`` (``dt`` 0 or the sampling period).
@@ -102,8 +146,8 @@ class LoopModel:
         Returns
         -------
         ndarray of complex, shape (n,)
-            Closed-loop poles on the minimal coordinates (1/s, or z values), without the
-            dropped norm pole (:attr:`norm_pole`).
+            Closed-loop poles on the minimal coordinates and the controller's states (1/s,
+            or z values), without the dropped norm pole (:attr:`norm_pole`).
         """
         return np.linalg.eigvals(self.A_cl)
 
@@ -167,8 +211,9 @@ def loop_model(cl: ClosedLoop, trim: Trim, eps: float = 1e-7, h: float = 1e-4) -
         ``C`` 12 x (12 + n_e), ``K`` 4 x 12, with ``norm_pole`` and ``norm_coupling`` of the
         dropped norm state (n_e = plant states after ``p, v, q, w``).
     """
-    x0 = trim.states
     plant, ctrl = cl.plant, cl.ctrl
+    x_all = trim.states
+    x0 = x_all[:plant.nstates]
     u0 = np.zeros(plant.ninputs)
     u0[:4] = trim.controls
     ne = x0.size - 13
@@ -193,25 +238,47 @@ def loop_model(cl: ClosedLoop, trim: Trim, eps: float = 1e-7, h: float = 1e-4) -
     cparams = {"mrp_set": h_set}
     y0 = np.asarray(plant.outfcn(0.0, x0, u0, plant.params), dtype=float)
 
-    def ctrl_out(z):
-        y = y0.copy()
-        y[0:6] += z[0:6]
-        y[6:10] = qmul(y0[6:10], qexp_half(z[6:9]))
-        y[10:13] += z[9:12]
-        return np.asarray(ctrl.outfcn(0.0, None, np.concatenate([y, r0]), cparams))[:4]
+    nz = ctrl.nstates
+    xc0 = x_all[plant.nstates:plant.nstates + nz]
 
-    K = richardson_jacobian(ctrl_out, np.zeros(12), h * np.maximum(1.0, np.r_[
-        np.abs(y0[0:6]), np.ones(3), np.abs(y0[10:13])]))
+    def meas(dy):
+        y = y0.copy()
+        y[0:6] += dy[0:6]
+        y[6:10] = qmul(y0[6:10], qexp_half(dy[6:9]))
+        y[10:13] += dy[9:12]
+        return np.concatenate([y, r0])
+
+    def ctrl_out(dy):
+        return np.asarray(ctrl.outfcn(0.0, xc0, meas(dy), cparams))[:4]
+
+    sy = h * np.maximum(1.0, np.r_[np.abs(y0[0:6]), np.ones(3), np.abs(y0[10:13])])
+    K = richardson_jacobian(ctrl_out, np.zeros(12), sy)
+    if nz == 0:
+        Ka, Kb, Kc = np.zeros((0, 0)), np.zeros((0, 12)), np.zeros((4, 0))
+    else:  # the law's integral states (D11): dz' = Ka dz + Kb dy, du = K dy + Kc dz
+        sz = h * np.maximum(1.0, np.abs(xc0))
+        u_y0 = meas(np.zeros(12))
+        Ka = richardson_jacobian(
+            lambda z: np.asarray(ctrl.updfcn(0.0, z, u_y0, cparams), dtype=float), xc0, sz)
+        Kb = richardson_jacobian(
+            lambda dy: np.asarray(ctrl.updfcn(0.0, xc0, meas(dy), cparams), dtype=float),
+            np.zeros(12), sy)
+        Kc = richardson_jacobian(
+            lambda z: np.asarray(ctrl.outfcn(0.0, z, u_y0, cparams))[:4], xc0, sz)
     return LoopModel(A=Az[:nm, :nm], B=Bz[:nm], C=Cz[:, :nm], K=K,
                      norm_pole=float(Az[nm, nm]), norm_coupling=coupling,
-                     extra_states=extra_state_names(plant))
+                     extra_states=extra_state_names(plant), Ka=Ka, Kb=Kb, Kc=Kc,
+                     z_index=tuple(int(i) for i in active_states(cl.params)) if nz else (),
+                     tau_c=float(cl.params.tau_c))
 
 
 def discretize_loop_model(model: LoopModel, dt: float = 0.01, delay: int = 0) -> LoopModel:
     """ZOH discretisation of the plant (the static controller is unchanged).
 
     ``delay = 1`` appends a one-sample computational delay on every plant input
-    (``u_plant[k] = u[k - 1]``, 4 extra states).
+    (``u_plant[k] = u[k - 1]``, 4 extra states). The controller's integral states, if any,
+    are discretised by forward Euler (``Ka -> I + dt Ka``, ``Kb -> dt Kb``), the update of
+    :class:`~mrpquad_ctrl.HybridController`.
 
     Parameters
     ----------
@@ -251,9 +318,14 @@ def discretize_loop_model(model: LoopModel, dt: float = 0.01, delay: int = 0) ->
         B2[n:] = np.eye(m)
         C2 = np.hstack([Cd, np.zeros((Cd.shape[0], m))])
         Ad, Bd, Cd = A2, B2, C2
+    nz = model.n_ctrl
+    # the controller's own update, as HybridController: z += step_i dz (law.z_step)
+    S = np.diag([z_step(float(dt), model.tau_c, int(i)) for i in model.z_index])
     return LoopModel(A=Ad, B=Bd, C=Cd, K=model.K, dt=float(dt), delay=int(delay),
                      norm_pole=math.exp(model.norm_pole * dt),
-                     norm_coupling=model.norm_coupling, extra_states=model.extra_states)
+                     norm_coupling=model.norm_coupling, extra_states=model.extra_states,
+                     Ka=np.eye(nz) + S @ model.Ka, Kb=S @ model.Kb, Kc=model.Kc,
+                     z_index=model.z_index, tau_c=model.tau_c)
 
 
 def _ss(model: LoopModel, A, B, C, D, name: str, inputs, outputs) -> ct.StateSpace:
@@ -288,8 +360,9 @@ def input_loop(model: LoopModel, channel: str) -> ct.StateSpace:
     """
     i = INPUT_CHANNELS.index(channel)
     others = [k for k in range(4) if k != i]
-    A = model.A + model.B[:, others] @ model.K[others] @ model.C
-    return _ss(model, A, model.B[:, [i]], -model.K[[i]] @ model.C, 0.0, f"L_in_{channel}",
+    A_X, B_X, C_u = model.augmented()
+    A = A_X + B_X[:, others] @ C_u[others]
+    return _ss(model, A, B_X[:, [i]], -C_u[[i]], 0.0, f"L_in_{channel}",
                [f"{channel}_in"], [f"{channel}_ctrl"])
 
 
@@ -319,9 +392,26 @@ def output_loop(model: LoopModel, channel: str) -> ct.StateSpace:
     """
     j = OUTPUT_CHANNELS.index(channel)
     others = [k for k in range(12) if k != j]
-    A = model.A + model.B @ model.K[:, others] @ model.C[others]
-    return _ss(model, A, model.B @ model.K[:, [j]], -model.C[[j]], 0.0, f"L_out_{channel}",
+    A, B, C = _output_broken(model, others)
+    return _ss(model, A, B[:, [j]], -C[[j]], 0.0, f"L_out_{channel}",
                [f"{channel}_meas"], [f"{channel}_plant"])
+
+
+def _output_broken(model: LoopModel, closed: list[int]):
+    """Plant and controller with the measurements ``closed`` fed back and the others
+    entering as inputs: ``(A, B, C)`` with ``B`` the 12 measurement columns and ``C`` the 12
+    plant outputs (controller states after the plant's)."""
+    n, nz = model.A.shape[0], model.n_ctrl
+    Kd, Kb = np.zeros_like(model.K), np.zeros_like(model.Kb)
+    Kd[:, closed], Kb[:, closed] = model.K[:, closed], model.Kb[:, closed]
+    A = np.zeros((n + nz, n + nz))
+    A[:n, :n] = model.A + model.B @ Kd @ model.C
+    A[:n, n:] = model.B @ model.Kc
+    A[n:, :n] = Kb @ model.C
+    A[n:, n:] = model.Ka
+    B = np.vstack([model.B @ model.K, model.Kb])
+    C = np.hstack([model.C, np.zeros((model.C.shape[0], nz))])
+    return A, B, C
 
 
 def input_loop_mimo(model: LoopModel) -> ct.StateSpace:
@@ -338,7 +428,8 @@ def input_loop_mimo(model: LoopModel) -> ct.StateSpace:
         ``L_in`` with inputs ``<c>_in`` and outputs ``<c>_ctrl`` for ``c`` in ``T,
         tau[0..2]``, with the model's ``dt``.
     """
-    return _ss(model, model.A, model.B, -model.K @ model.C, np.zeros((4, 4)), "L_in",
+    A_X, B_X, C_u = model.augmented()
+    return _ss(model, A_X, B_X, -C_u, np.zeros((4, 4)), "L_in",
                [f"{c}_in" for c in INPUT_CHANNELS], [f"{c}_ctrl" for c in INPUT_CHANNELS])
 
 
@@ -356,7 +447,8 @@ def output_loop_mimo(model: LoopModel) -> ct.StateSpace:
         ``L_out`` with inputs ``<c>_meas`` and outputs ``<c>_plant`` for ``c`` in ``p[0]``
         ... ``w[2]``, with the model's ``dt``.
     """
-    return _ss(model, model.A, model.B @ model.K, -model.C, np.zeros((12, 12)), "L_out",
+    A, B, C = _output_broken(model, [])
+    return _ss(model, A, B, -C, np.zeros((12, 12)), "L_out",
                [f"{c}_meas" for c in OUTPUT_CHANNELS], [f"{c}_plant" for c in OUTPUT_CHANNELS])
 
 

@@ -23,6 +23,16 @@ _GROUP_LABEL = {
     "norm": "quaternion-norm mode (artifact of the 4-parameter attitude state)",
     "actuator": "actuator (rotor speed lag)",
 }
+#: Group labels of the baselines' poles where the MRP law's words do not fit.
+_CONTROLLER_LABEL = {
+    "lee_se3": {"translational": "translational PD (geometric SE(3))",
+                "roll_pitch": "attitude roll/pitch (geometric SO(3) PD)",
+                "yaw": "attitude yaw (geometric SO(3) PD)"},
+}
+
+
+def _label(group: str, controller: str = "mrp_hybrid") -> str:
+    return _CONTROLLER_LABEL.get(controller, {}).get(group, _GROUP_LABEL[group])
 
 
 
@@ -114,7 +124,8 @@ def _split_rows(P: np.ndarray, n_extra: int) -> tuple[np.ndarray, np.ndarray]:
     return base, P[12:12 + ne].sum(axis=0)
 
 
-def pole_table(A: np.ndarray, q0, dt: float | None = None, n_extra: int = 0) -> list[Pole]:
+def pole_table(A: np.ndarray, q0, dt: float | None = None, n_extra: int = 0,
+               controller: str = "mrp_hybrid") -> list[Pole]:
     """Poles of a closed-loop state matrix with damping, natural frequency and dynamics.
 
     Parameters
@@ -129,6 +140,9 @@ def pole_table(A: np.ndarray, q0, dt: float | None = None, n_extra: int = 0) -> 
         Sampling period of a discrete-time ``A``.
     n_extra : int
         Plant states ``e`` after ``p, v, q, w`` (e.g. 4 rotor speeds; group ``actuator``).
+    controller : str
+        Controller in the loop (``"mrp_hybrid"`` or ``"lee_se3"``): the labels name its
+        dynamics.
 
     Returns
     -------
@@ -163,7 +177,7 @@ def pole_table(A: np.ndarray, q0, dt: float | None = None, n_extra: int = 0) -> 
         wn = abs(lk)
         damping = -lk.real / wn if 0 < wn < math.inf else 1.0
         group, axis, share = _classify(P[:, k], float(act[k]))
-        label = _GROUP_LABEL[group] + (f" ({axis})" if axis else "")
+        label = _label(group, controller) + (f" ({axis})" if axis else "")
         poles.append(Pole(re=lk.real, im=lk.imag, damping=damping, wn=wn, group=group,
                           label=label, axis=axis, participation=share, z=z))
     poles.sort(key=lambda p: (-p.re, -abs(p.im), -p.im))
@@ -172,9 +186,21 @@ def pole_table(A: np.ndarray, q0, dt: float | None = None, n_extra: int = 0) -> 
 
 
 
-def discrete_pole_table(dmod: LoopModel) -> list[Pole]:
+def discrete_pole_table(dmod: LoopModel, controller: str = "mrp_hybrid") -> list[Pole]:
     """Pole table of a discrete model (s = ln(z) / dt); delay states form their own group,
-    the plant's further states (rotor speeds) the ``actuator`` group."""
+    the plant's further states (rotor speeds) the ``actuator`` group.
+
+    Parameters
+    ----------
+    dmod : LoopModel
+        The discrete (sampled) loop model.
+    controller : str
+        Labels as :func:`pole_table` for that controller.
+
+    Returns
+    -------
+    list of Pole
+    """
     A = dmod.A_cl
     lam, V = np.linalg.eig(A)
     W = np.linalg.inv(V)
@@ -192,9 +218,59 @@ def discrete_pole_table(dmod: LoopModel) -> list[Pole]:
         if share["delay"] > max(v for kk, v in share.items() if kk != "delay"):
             group, axis, label = "delay", None, "computational delay"
         else:
-            label = _GROUP_LABEL[group] + (f" ({axis})" if axis else "")
+            label = _label(group, controller) + (f" ({axis})" if axis else "")
         out.append(Pole(re=s.real, im=s.imag, damping=-s.real / wn if math.isfinite(wn) and
                         wn > 0 else 1.0, wn=wn, group=group, label=label, axis=axis,
                         participation=share, z=(z.real, z.imag)))
     out.sort(key=lambda p: (-p.re, -abs(p.im), -p.im))
     return out
+
+
+def pole_summary(poles: list[Pole], dt: float | None = None) -> str:
+    """Words that fit the poles: unstable ones as unstable, the slowest *stable* mode apart.
+
+    Parameters
+    ----------
+    poles : list of Pole
+        A pole table (:func:`pole_table`, or :func:`discrete_pole_table` with ``dt``).
+    dt : float, optional
+        Sampling period of a discrete table (stability then means ``|z| < 1``).
+
+    Returns
+    -------
+    str
+        E.g. ``"17 closed-loop poles, all stable: slowest mode -0.7727 1/s (translational
+        saturated PD (z)), least damped zeta = 0.028 at 19.82 rad/s (...)"`` or ``"17
+        closed-loop poles, 2 UNSTABLE (growth rate 18.24 1/s, ...); slowest stable mode ..."``.
+        Growth rates are ``Re s`` (``ln|z| / dt`` for a discrete pole); the quaternion-norm
+        artifact is left out of "slowest" and "least damped".
+    """
+
+    def unstable(p: Pole) -> bool:
+        return abs(complex(*p.z)) >= 1.0 if dt is not None and p.z is not None else p.re >= 0.0
+
+    bad = [p for p in poles if unstable(p)]
+    good = [p for p in poles if not unstable(p) and p.group != "norm"]
+    word = "sampled closed-loop poles" if dt is not None else "closed-loop poles"
+    parts = []
+    if bad:
+        worst = max(bad, key=lambda p: p.re)
+        n_pairs = sum(1 for p in bad if p.im > 0.0)
+        kind = ("an oscillating pair; " if n_pairs == 1 and len(bad) == 2 else
+                f"{n_pairs} oscillating pairs; " if 2 * n_pairs == len(bad) else "")
+        where = (f", |z| = {abs(complex(*worst.z)):.4f}" if dt is not None and worst.z
+                 else "")
+        osc = f" at {abs(worst.im):.4g} rad/s" if worst.im else ""
+        head = (f"{len(poles)} {word}, {len(bad)} UNSTABLE ({kind}fastest growth rate "
+                f"{worst.re:.4g} 1/s{osc}{where}, {worst.label})")
+    else:
+        head = f"{len(poles)} {word}, all stable"
+    if good:
+        slow = max(good, key=lambda p: p.re)
+        parts.append(f"slowest stable mode {slow.re:.4g} 1/s ({slow.label})")
+        osc = [p for p in good if p.im > 0.0]
+        if osc:
+            ld = min(osc, key=lambda p: p.damping)
+            parts.append(f"least damped stable pair zeta = {ld.damping:.3f} at "
+                         f"{ld.wn:.4g} rad/s ({ld.label})")
+    return head + ("; " + ", ".join(parts) if parts else "")

@@ -9,7 +9,9 @@ Files written to ``--out DIR``:
     :meth:`mrpquad_ctrl.analysis.HoverAnalysis.to_dict` plus ``sweeps``; strict JSON (no NaN
     or infinity: ``null``). Keys used by other tools: ``trim``, ``poles`` (list of
     ``[re, im]``), ``margins`` (per channel: ``gm_db``, ``pm_deg``, ``disk_gm_db``,
-    ``disk_pm_deg``, ``delay_margin_s``, ``wgc`` ...).
+    ``disk_pm_deg``, ``delay_margin_s``, ``wgc`` ...), ``controller`` (name and gains) and
+    ``verdict`` (:meth:`~mrpquad_ctrl.analysis.verdict.MarginVerdict.to_dict`: pass/fail per
+    loop and overall, the thresholds, one warning per loop below them).
 ``bode_<channel>.png``
     Bode plot of every broken loop (continuous and, if computed, sampled).
 ``nyquist_input.png``, ``nyquist_output.png``
@@ -130,6 +132,33 @@ def _vehicle_lines(d: dict) -> list[str]:
              "of this plant."), ""]
 
 
+def _verdict_lines(v: dict | None) -> list[str]:
+    """The margin verdict section of report.md: PASS/FAIL, the floors, a warning per loop."""
+    if not v:
+        return []
+    th = v["thresholds"]
+    md = ["## Margin verdict", "",
+          f"**{v['summary']}**.", "",
+          (f"Judged on the {v['domain']} loop ({', '.join(v['covers'])}). Floors: balanced "
+           f"disk margin >= {th['min_disk_gm_db']:g} dB and >= {th['min_disk_pm_deg']:g} deg "
+           f"at the plant input, >= {th['min_output_disk_gm_db']:g} dB and >= "
+           f"{th['min_output_disk_pm_deg']:g} deg at the plant output (every single loop and "
+           f"the multi-loop margin), delay margin >= {th['min_delay_samples']:g} samples of "
+           f"dt = {v['dt']:g} s (every single loop)."), ""]
+    if v["warnings"]:
+        md += [f"* **warning:** {w}" for w in v["warnings"]] + [""]
+    rows = []
+    for x in (*v["loops"], *v["multiloop"]):
+        name = (f"{x['location']} {x['loop']}" if x["loop"] != "multi-loop"
+                else f"{x['location']}, all channels at once")
+        rows.append([name, _f(x["disk_gm_db"], ".3g"), _f(x["disk_pm_deg"], ".3g"),
+                     _f(x["delay_margin_samples"], ".3g"), "pass" if x["passed"] else "**FAIL**",
+                     "; ".join(x["failures"]) or "—"])
+    md += [_table(["loop", "disk GM (dB)", "disk PM (deg)", "delay margin (samples)",
+                   "verdict", "why"], rows), ""]
+    return md
+
+
 def render_markdown(d: dict, figures: list[str] = ()) -> str:
     """Markdown rendering of the JSON report ``d`` (from :func:`build_report`).
 
@@ -149,13 +178,15 @@ def render_markdown(d: dict, figures: list[str] = ()) -> str:
     md = [f"# Hover gain analysis (mrpquad {d['mrpquad_version']})", ""]
     pp = d.get("plant_params") or {}
     cp = d["controller_params"]
+    ctl = d.get("controller") or {"name": "mrp_hybrid", "gains": {
+        k: cp[k] for k in ("k_p", "k_v", "k_theta", "k_omega", "M_p", "M_v")}}
+    gains = ", ".join(f"{k} = {_f(v, '.4g')}" for k, v in ctl["gains"].items())
     md += [
         (f"Operating point: position {op['position']} m, yaw {op['yaw']:g} rad, climb rate "
-        f"{op['climb_rate']:g} m/s (t = 0). Controller gains k_p = {cp['k_p']:g}, "
-        f"k_v = {cp['k_v']:g}, k_theta = {cp['k_theta']:g}, k_omega = {cp['k_omega']:g}, "
-        f"M_p = {cp['M_p']:g}, M_v = {cp['M_v']:g}; controller mass {cp['m']:g} kg, plant "
-        f"mass {_f(pp.get('m'))} kg."), "",
+        f"{op['climb_rate']:g} m/s (t = 0). Controller **{ctl['name']}**, gains {gains}; "
+        f"controller mass {cp['m']:g} kg, plant mass {_f(pp.get('m'))} kg."), "",
         *_vehicle_lines(d),
+        *_verdict_lines(d.get("verdict")),
         "## Trim (`ct.find_operating_point`)", "",
         (f"Residual max|x' - x'_trim| = {_f(tr['residual'], '.2e')}, {tr['nfev']} "
         f"evaluations. Thrust T = {_f(tr['controls']['T'], '.6g')} N, torques "
@@ -170,6 +201,8 @@ def render_markdown(d: dict, figures: list[str] = ()) -> str:
         rows.append([f"{p['re']:.5g} {'+' if p['im'] >= 0 else '−'} {abs(p['im']):.5g}j",
                      _f(p["damping"], ".4f"), _f(p["wn"], ".5g"), p["label"]])
     md += [_table(["pole (1/s)", "damping", "ω_n (rad/s)", "dynamics"], rows), ""]
+    if d.get("pole_summary"):
+        md += [f"In words: {d['pole_summary']}.", ""]
     jc, lc = d["jacobian_check"], d["loop_check"]
     md += [
         ("Groups come from participation factors in coordinates (p, v, θ, ω, n), θ the body "
@@ -198,6 +231,8 @@ def render_markdown(d: dict, figures: list[str] = ()) -> str:
                 "loop is unstable and its margins below are not applicable.**" if n_out
                 else "All poles lie inside the unit circle."), "",
                _table(["pole z", "|z|", "outside", "dynamics"], rows), ""]
+        if sp.get("pole_summary"):
+            md += [f"In words: {sp['pole_summary']}.", ""]
     md += ["## Loop-at-a-time margins", "",
            ("Loops broken at the plant input (T, τ) or output (p, v, θ, ω), all others "
            "closed; negative-feedback convention (closed loop = feedback(L, 1)). GM: phase "
@@ -229,6 +264,10 @@ def render_markdown(d: dict, figures: list[str] = ()) -> str:
     rows = []
     for dom, v in ml.items():
         for where, x in (v or {}).items():
+            if x.get("margins_applicable") is False:
+                rows.append([dom, where, "not applicable: closed loop unstable", "—", "—",
+                             "—"])
+                continue
             rows.append([dom, where, _f(x["alpha"], ".4g"), _f(x["gm_db"], ".3g"),
                          _f(x["pm_deg"], ".3g"), _f(x["omega"], ".3g")])
     if rows:

@@ -11,13 +11,20 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ..errors import TrimError
+from ..controllers import make_controller_iosys
+from ..errors import ParameterError, TrimError
 from ..iosys import ClosedLoop, closed_loop_iosys
-from ..law import control_law_fast
+from ..law import LAW_SLICE, N_Z, active_states, control_law_fast
 from ..params import ControllerParams
 from ..signals import N_STATE, STATE_SLICE
 from ..trajectory import Hover, yaw_quaternion
 from .common import INPUT_CHANNELS, jsonable, qleft, richardson_jacobian
+
+_DZ = LAW_SLICE["dz"]
+#: Controllers :func:`hover_closed_loop` (and ``mrpquad linearize --controller``) can analyse:
+#: laws with the contract's signals; linearized, each is a gain ``u = K y`` (with the MRP
+#: law's integral action, D11, a dynamic controller with its own states).
+LINEARIZABLE_CONTROLLERS: tuple[str, ...] = ("mrp_hybrid", "lee_se3")
 
 #: Trim residual accepted by :func:`trim_hover` (max-norm of the error-coordinate derivative).
 TRIM_TOL = 1e-9
@@ -26,7 +33,7 @@ TRIM_TOL = 1e-9
 def hover_closed_loop(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: float = 0.0,
                       params: ControllerParams | None = None,
                       plant: ct.NonlinearIOSystem | None = None,
-                      mrp_set: int = 1) -> ClosedLoop:
+                      mrp_set: int = 1, controller: str = "mrp_hybrid") -> ClosedLoop:
     """The closed loop plant + controller + :class:`~mrpquad_ctrl.trajectory.Hover` reference.
 
     Parameters
@@ -46,17 +53,51 @@ def hover_closed_loop(position=(0.0, 0.0, 1.0), yaw: float = 0.0, climb_rate: fl
     mrp_set : {+1, -1, 0}
         MRP set of the controller (the trim lies deep inside the flow set; +1 is the set the
         hybrid controller uses there).
+    controller : {"mrp_hybrid", "lee_se3"}
+        The controller block: the MRP law (default) or the geometric SE(3) baseline
+        (:mod:`mrpquad_ctrl.baselines.lee_se3`, its default gains
+        :meth:`~mrpquad_ctrl.baselines.lee_se3.LeeGains.scaled` to ``params``' m and J; it
+        reads only the model data of ``params``). :data:`LINEARIZABLE_CONTROLLERS`.
 
     Returns
     -------
     ClosedLoop
         The interconnection of :func:`~mrpquad_ctrl.iosys.closed_loop_iosys`: the plant,
-        the controller block (eqs (15), (16), (32)-(34)) and the hover reference (eq (7)
-        with constant position, yaw and climb rate).
+        the controller block (eqs (15), (16), (32)-(34), or the baseline's law) and the hover
+        reference (eq (7) with constant position, yaw and climb rate).
+
+    Raises
+    ------
+    ParameterError
+        If ``controller`` is not one of :data:`LINEARIZABLE_CONTROLLERS`.
     """
     prm = params or ControllerParams()
+    if controller not in LINEARIZABLE_CONTROLLERS:
+        raise ParameterError(f"controller must be one of {LINEARIZABLE_CONTROLLERS}, got "
+                             f"{controller!r}")
     traj = Hover(position, yaw, climb_rate, M_p=prm.M_p, M_v=prm.M_v, g=prm.g)
-    return closed_loop_iosys(traj, prm, plant=plant, mrp_set=mrp_set)
+    ctrl = None if controller == "mrp_hybrid" else make_controller_iosys(
+        controller, prm, name="ctrl")
+    cl = closed_loop_iosys(traj, prm, plant=plant, mrp_set=mrp_set, ctrl=ctrl)
+    cl.ctrl.controller_name = controller
+    return cl
+
+
+def controller_name(cl: ClosedLoop) -> str:
+    """Name of the controller of a closed loop (:data:`LINEARIZABLE_CONTROLLERS`).
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        A closed loop; one not built by :func:`hover_closed_loop` counts as ``mrp_hybrid``
+        unless its controller block says otherwise.
+
+    Returns
+    -------
+    str
+        ``"mrp_hybrid"`` or a baseline's name.
+    """
+    return str(getattr(cl.ctrl, "controller_name", "mrp_hybrid"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +185,17 @@ def _extra_state_guess(plant: ct.NonlinearIOSystem) -> np.ndarray:
 
 
 def extra_state_names(plant: ct.NonlinearIOSystem) -> tuple[str, ...]:
-    """Names of the plant states after the 13 of ``p, v, q, w`` (none for eq (6))."""
+    """Names of the plant states after the 13 of ``p, v, q, w`` (none for eq (6)).
+
+    Parameters
+    ----------
+    plant : control.NonlinearIOSystem
+        The plant block.
+
+    Returns
+    -------
+    tuple of str
+    """
     return tuple(plant.state_labels[N_STATE:])
 
 
@@ -184,9 +235,12 @@ def trim_hover(cl: ClosedLoop, x_guess=None, tol: float = TRIM_TOL) -> Trim:
     c = traj.climb_rate
     if x_guess is None:
         x_guess = np.concatenate([pd, [0.0, 0.0, c], yaw_quaternion(traj.yaw), np.zeros(3),
-                                  _extra_state_guess(cl.plant)])
+                                  _extra_state_guess(cl.plant),
+                                  np.zeros(cl.sys.nstates - cl.plant.nstates)])
     x_guess = np.asarray(x_guess, dtype=float)
-    dx0 = np.zeros(cl.plant.nstates)
+    # the controller's integral states (D11), if any, follow the plant's; at the trim they
+    # are at rest too (zero rate)
+    dx0 = np.zeros(cl.sys.nstates)
     dx0[2] = c  # the trim moves with the reference (error coordinates are at rest)
     u0 = np.zeros(cl.sys.ninputs)  # disturbances and any further plant inputs (wind)
     with warnings.catch_warnings():
@@ -269,8 +323,9 @@ def closed_loop_jacobian(cl: ClosedLoop, trim: Trim, h: float = 1e-3) -> np.ndar
     """Independent Jacobian of the closed loop (n x n), not through python-control.
 
     The right-hand side is assembled directly: the plant's own update and output functions
-    (``plant.updfcn``, ``plant.outfcn``) and :func:`mrpquad_ctrl.law.control_law_fast` on the
-    reference sample at t = 0. Differentiated by central differences with one Richardson
+    (``plant.updfcn``, ``plant.outfcn``) and :func:`mrpquad_ctrl.law.control_law_fast` (or a
+    baseline's compiled kernel, the block's ``kernel`` attribute) on the reference sample at
+    t = 0. Differentiated by central differences with one Richardson
     extrapolation (truncation O(h^4); complex steps are impossible through the numba kernels).
 
     Parameters
@@ -286,7 +341,8 @@ def closed_loop_jacobian(cl: ClosedLoop, trim: Trim, h: float = 1e-3) -> np.ndar
     -------
     ndarray, shape (n, n)
         ``d x' / d x`` of the closed loop at ``trim.states`` (n = ``trim.states.size``;
-        13 for the rigid-body plant of eq (6)), comparable with the ``A`` of
+        13 for the rigid-body plant of eq (6), plus the controller's 6 integral states
+        with integral action), comparable with the ``A`` of
         :func:`linearize_closed_loop`.
     """
     plant, prm = cl.plant, cl.params
@@ -295,10 +351,28 @@ def closed_loop_jacobian(cl: ClosedLoop, trim: Trim, h: float = 1e-3) -> np.ndar
     r0 = cl.trajectory.sample(0.0)
     pparams = plant.params
 
+    kernel = getattr(cl.ctrl, "kernel", None)  # a baseline's compiled law
+    out = None if kernel is None else np.empty(cl.ctrl.kernel_n_out)
+    n_p = plant.nstates
+    # the law's integral states (D11) that are on follow the plant's, with the law's rate
+    active = [] if kernel is not None else list(active_states(prm))
+    dz = np.arange(_DZ.start, _DZ.stop)[active]
+
+    def law(y, zc):
+        if kernel is None:
+            z = np.zeros(N_Z)
+            z[active] = zc
+            flat = control_law_fast(y, r0, h_set, P, z).flat
+            return flat[:4], flat[dz]
+        kernel(np.array(y[:N_STATE]), np.array(r0), h_set, cl.ctrl.kernel_params, out)
+        return out[:4].copy(), np.zeros(0)
+
     def f(x):
-        y = np.asarray(plant.outfcn(0.0, x, np.zeros(4), pparams), dtype=float)
-        u = control_law_fast(y, r0, h_set, P).flat[:4]
-        return np.asarray(plant.updfcn(0.0, x, u, pparams), dtype=float)
+        xp = x[:n_p]
+        y = np.asarray(plant.outfcn(0.0, xp, np.zeros(4), pparams), dtype=float)
+        u, dzc = law(y, x[n_p:])
+        dx = np.asarray(plant.updfcn(0.0, xp, u, pparams), dtype=float)
+        return np.concatenate([dx, dzc])
 
     x0 = trim.states
     return richardson_jacobian(f, x0, h * np.maximum(1.0, np.abs(x0)))
@@ -339,7 +413,20 @@ def coordinate_map(q0, n_extra: int = 0) -> np.ndarray:
 
 def to_coords(A: np.ndarray, q0) -> tuple[np.ndarray, np.ndarray]:
     """``A`` (plant states, ``13 + n_extra`` square) in the coordinates of
-    :func:`coordinate_map`, and ``M^-1``."""
+    :func:`coordinate_map`, and ``M^-1``.
+
+    Parameters
+    ----------
+    A : ndarray
+        Square matrix on the plant states.
+    q0 : (4,) array_like
+        The trim attitude.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        ``M^-1 A M`` and ``M^-1``.
+    """
     M = coordinate_map(q0, A.shape[0] - 13)
     Minv = np.linalg.inv(M)
     return Minv @ A @ M, Minv

@@ -1,6 +1,6 @@
 """Gain tuning for a vehicle: the tuning rule refined by a small bounded grid search.
 
-:func:`tune_vehicle` starts from :func:`mrpquad_ctrl.tuning_rule.recommended_params` (the
+:func:`tune_vehicle` starts from :meth:`ControllerParams.recommended <mrpquad_ctrl.params.ControllerParams.recommended>` (the
 documented scaling rule) and scores every candidate of a coarse grid of multipliers on the
 rule's ``k_p``, ``k_v``, attitude stiffness (``k_q`` and ``k_b`` together, which keeps
 ``omega*`` unchanged), ``k_omega`` and on ``k_theta`` against these criteria, in order:
@@ -33,42 +33,58 @@ import numpy as np
 from ..metrics import heading
 from ..params import ControllerParams
 from ..simulate import initial_state, simulate_sampled
-from ..tuning_rule import recommended_params
+from ..tune_grids import GRIDS, grid_size
 from ..vehicles import Vehicle, load_vehicle
 from .actuator import SampledVerdict, vehicle_plant, verdict_of
 from .common import INPUT_CHANNELS, jsonable
 from .loops import discretize_loop_model, input_loop, loop_model
 from .margins import loop_margins
 from .trim import hover_closed_loop, trim_hover
+from .verdict import DEFAULT_MIN_DELAY_SAMPLES, DEFAULT_MIN_DISK_GM_DB
 
 __all__ = ["CRITERIA", "GRIDS", "MANOEUVRES", "MIN_DELAY_SAMPLES", "MIN_DISK_GM_DB",
            "Candidate", "TuneResult", "grid_size", "tune_vehicle"]
 
-#: Smallest acceptable balanced disk gain margin of a plant-input loop (dB).
-MIN_DISK_GM_DB = 6.0
-#: Smallest acceptable delay margin of a plant-input loop (samples of dt).
-MIN_DELAY_SAMPLES = 2.0
+#: Smallest acceptable balanced disk gain margin of a plant-input loop (dB): the default floor
+#: of the linearization's margin verdict (:mod:`.verdict`), one source.
+MIN_DISK_GM_DB = DEFAULT_MIN_DISK_GM_DB
+#: Smallest acceptable delay margin of a plant-input loop (samples of dt), likewise.
+MIN_DELAY_SAMPLES = DEFAULT_MIN_DELAY_SAMPLES
 #: Criteria in the order they are checked.
 CRITERIA = ("stable", "disk_gm", "delay_margin", "rotor_limits", "converged")
 #: Manoeuvres: name -> (initial offset from the hover point in m, initial yaw offset in rad,
 #: horizon in s).
 MANOEUVRES = {"step_1m": ((-1.0, 0.0, 0.0), 0.0, 10.0),
               "yaw_90deg": ((0.0, 0.0, 0.0), -math.pi / 2.0, 10.0)}
-#: Multipliers of the rule's gains per grid: k_p, k_v, attitude (k_q and k_b), k_omega;
-#: and k_theta values (1/s).
-GRIDS = {
-    "small": {"k_p": (0.5,), "k_v": (0.5, 1.0), "k_q": (0.03, 0.1), "k_omega": (0.2,),
-              "k_theta": (20.0,)},
-    "full": {"k_p": (0.5, 1.0), "k_v": (0.5, 1.0), "k_q": (0.03, 0.1, 1.0),
-             "k_omega": (0.2, 1.0), "k_theta": (20.0, 50.0, 100.0)},
-}
 _TRACK_TOL_M = 0.05
 _YAW_TOL = math.radians(5.0)
 
 
 @dataclass
 class Candidate:
-    """One candidate gain set and what it achieved (``failed``: criteria not met)."""
+    """One candidate gain set and what it achieved.
+
+    Attributes
+    ----------
+    name : str
+        Label (``"rule"`` for the tuning rule's own gains).
+    multipliers : dict
+        Gain name -> factor applied to the rule's value.
+    params : ControllerParams
+        The gains.
+    verdict : SampledVerdict or None
+        Stability and margins of its sampled loop.
+    manoeuvres : dict
+        Step manoeuvre results.
+    failed : list of str
+        The criteria it does not meet (empty: accepted).
+    rms_step_m : float
+        RMS position error of the step manoeuvres (m).
+    poles_z : ndarray or None
+        Sampled closed-loop poles.
+    margins : dict
+        Plant-input loop margins by channel.
+    """
 
     name: str
     multipliers: dict
@@ -85,6 +101,12 @@ class Candidate:
         return not self.failed
 
     def to_dict(self) -> dict:
+        """The candidate as a JSON-friendly dictionary.
+
+        Returns
+        -------
+        dict
+        """
         p = self.params
         return jsonable({
             "name": self.name, "multipliers": self.multipliers,
@@ -97,7 +119,23 @@ class Candidate:
 
 @dataclass
 class TuneResult:
-    """Outcome of :func:`tune_vehicle`."""
+    """Outcome of :func:`tune_vehicle`.
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The vehicle tuned.
+    dt : float
+        Sample period (s).
+    rule : ControllerParams
+        The tuning rule's gains (the search's start).
+    candidates : list of Candidate
+        Every candidate tried.
+    best : Candidate or None
+        The best accepted candidate.
+    binding : str or None
+        The criterion that rejected most candidates when none was accepted.
+    """
 
     vehicle: Vehicle
     dt: float
@@ -107,6 +145,12 @@ class TuneResult:
     binding: str | None
 
     def to_dict(self) -> dict:
+        """The result as a JSON-friendly dictionary (the report's content).
+
+        Returns
+        -------
+        dict
+        """
         counts = {c: sum(1 for k in self.candidates if c in k.failed) for c in CRITERIA}
         return jsonable({
             "vehicle": {"name": self.vehicle.name, "source": self.vehicle.source,
@@ -140,11 +184,6 @@ def _grid(rule: ControllerParams, grid: str) -> list[tuple[str, dict, Controller
                            k_b=rule.k_b * kq, k_omega=rule.k_omega * kw, k_theta=kth)
         out.append((f"c{len(out):02d}", mult, prm))
     return out
-
-
-def grid_size(grid: str) -> int:
-    """Candidates of a grid, the rule's own gains included."""
-    return 1 + math.prod(len(v) for v in GRIDS[grid].values())
 
 
 def _margins(cand: Candidate, plant, dt: float) -> None:
@@ -229,7 +268,7 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
         raise ValueError(f"grid must be one of {tuple(GRIDS)}, got {grid!r}")
     v = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     plant = vehicle_plant(v)
-    rule = recommended_params(v.mass, v.inertia, v.tau_m)
+    rule = ControllerParams.recommended(v.mass, v.inertia, v.tau_m)
     cands = []
     for k, (name, mult, prm) in enumerate(_grid(rule, grid)):
         c = Candidate(name, mult, prm)

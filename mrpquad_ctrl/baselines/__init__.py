@@ -11,10 +11,10 @@ Each is a compiled kernel ``<name>_kernel(x, r, h, P, out)`` (the calling conven
 :mod:`mrpquad_ctrl.controllers` lists them with the MRP configurations by name.
 """
 
-from .common import KernelController, KernelOutput, run_sampled
+from .common import BaselineController, KernelOutput
 from .lee_se3 import LeeGains, LeeSE3Controller, lee_se3_iosys, lee_se3_kernel
 from .quat_hybrid import QuatGains, QuatHybridController, quat_hybrid_iosys, quat_hybrid_kernel
 
-__all__ = ["KernelController", "KernelOutput", "LeeGains", "LeeSE3Controller", "QuatGains",
+__all__ = ["BaselineController", "KernelOutput", "LeeGains", "LeeSE3Controller", "QuatGains",
            "QuatHybridController", "lee_se3_iosys", "lee_se3_kernel", "quat_hybrid_iosys",
-           "quat_hybrid_kernel", "run_sampled"]
+           "quat_hybrid_kernel"]

@@ -56,7 +56,7 @@ from ..errors import ParameterError
 from ..law import _jmul
 from ..params import ControllerParams
 from ..rotations import add, cross, dot, qconj, qrot, scale, sub
-from .common import N_PARAM, KernelController, block_slices, kernel_iosys, unit4, vec3
+from .common import N_PARAM, BaselineController, block_slices, kernel_iosys, unit4, vec3
 
 __all__ = ["LEE_BLOCKS", "LEE_SLICE", "N_LEE_OUT", "LeeGains", "LeeSE3Controller",
            "lee_param_vector", "lee_se3_iosys", "lee_se3_kernel"]
@@ -113,6 +113,15 @@ class LeeGains:
         """The paper's gains carried to ``params``' vehicle (see the module docs).
 
         ``k_x, k_v`` per unit mass; ``k_R, k_Omega`` times ``tr(J) / tr(J_paper)``.
+
+        Parameters
+        ----------
+        params : ControllerParams, optional
+            Model data (the paper's by default).
+
+        Returns
+        -------
+        LeeGains
         """
         prm = params or ControllerParams()
         s = float(np.trace(prm.J)) / float(sum(PAPER_VEHICLE["J"]))
@@ -124,7 +133,20 @@ class LeeGains:
 def lee_param_vector(params: ControllerParams | None = None,
                      gains: LeeGains | None = None) -> np.ndarray:
     """Parameter vector of :func:`lee_se3_kernel`: ``params.as_array()`` (model data ``m, g,
-    J``) then ``k_x, k_v, k_R, k_Omega`` at indices ``N_PARAM .. N_PARAM + 3``."""
+    J``) then ``k_x, k_v, k_R, k_Omega`` at indices ``N_PARAM .. N_PARAM + 3``.
+
+    Parameters
+    ----------
+    params : ControllerParams
+        Model data.
+    gains : LeeGains or None
+        Default :meth:`LeeGains.scaled` of ``params``.
+
+    Returns
+    -------
+    ndarray
+        ``params.as_array()`` followed by the gains.
+    """
     prm = params or ControllerParams()
     g = gains or LeeGains.scaled(prm)
     return np.concatenate([prm.as_array(), [g.k_x, g.k_v, g.k_R, g.k_Omega]])
@@ -245,7 +267,7 @@ def lee_se3_kernel(x, r, h, P, out):
     out[41] = -1.0
 
 
-class LeeSE3Controller(KernelController):
+class LeeSE3Controller(BaselineController):
     """Sampled geometric SE(3) controller with the :class:`HybridController` interface.
 
     No memory: ``mrp_set`` stays +1, ``jumped`` is always False. ``update(t, x, r).law`` is a
@@ -273,7 +295,23 @@ def lee_se3_iosys(params: ControllerParams | None = None, gains: LeeGains | None
                   name: str = "ctrl", diagnostics: tuple[str, ...] = ()
                   ) -> ct.NonlinearIOSystem:
     """:func:`lee_se3_kernel` as a python-control block (inputs ``p, v, q, w`` and the
-    reference; outputs ``T``, ``tau[0..2]`` and ``diagnostics`` from :data:`LEE_BLOCKS`)."""
+    reference; outputs ``T``, ``tau[0..2]`` and ``diagnostics`` from :data:`LEE_BLOCKS`).
+
+    Parameters
+    ----------
+    params : ControllerParams, optional
+        Model data.
+    gains : LeeGains, optional
+        Gains.
+    name : str
+        System name.
+    diagnostics : tuple of str
+        Extra outputs (names of :data:`LEE_BLOCKS`).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
     prm = params or ControllerParams()
     return kernel_iosys(lee_se3_kernel, lee_param_vector(prm, gains), LEE_SLICE, name=name,
                         diagnostics=diagnostics, params=prm)

@@ -48,12 +48,12 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
-from ..law import LAW_SLICE, N_LAW_OUT, _jmul, law_kernel
+from ..law import LAW_SLICE, N_LAW_OUT, N_Z, _jmul, law_kernel
 from ..params import ControllerParams
 from ..rotations import add, cross, qconj, qmul, qrot, scale, sub
 from .common import (
     N_PARAM,
-    KernelController,
+    BaselineController,
     block_slices,
     geodesic_angle,
     kernel_iosys,
@@ -81,6 +81,7 @@ _WD = _L0 + LAW_SLICE["w_d"].start
 _DWD = _L0 + LAW_SLICE["dw_d"].start
 _PE = _L0 + LAW_SLICE["p_err"].start
 _C = N_PARAM
+_Z0 = np.zeros(N_Z)  # the MRP law's integral states: not used by this baseline
 _JM = QH_SLICE["jump_margin"].start
 
 
@@ -117,7 +118,17 @@ class QuatGains:
 
     @classmethod
     def scaled(cls, params: ControllerParams | None = None) -> QuatGains:
-        """The MRP law's small-angle attitude loop (module docs), delta from ``params.delta``."""
+        """The MRP law's small-angle attitude loop (module docs), delta from ``params.delta``.
+
+        Parameters
+        ----------
+        params : ControllerParams, optional
+            Model data and position-loop gains.
+
+        Returns
+        -------
+        QuatGains
+        """
         prm = params or ControllerParams()
         return cls(c=0.5 * (prm.k_omega * prm.k_theta + prm.k_q),
                    k_omega=prm.k_omega + prm.k_theta * float(np.trace(prm.J)) / 12.0,
@@ -126,7 +137,17 @@ class QuatGains:
     @classmethod
     def from_lee(cls, params: ControllerParams | None = None) -> QuatGains:
         """``c = 2 k_R``, ``K_w = k_Omega`` of :meth:`LeeGains.scaled` (the Lee baseline's
-        small-angle attitude loop), delta from ``params.delta``."""
+        small-angle attitude loop), delta from ``params.delta``.
+
+        Parameters
+        ----------
+        params : ControllerParams, optional
+            Model data and position-loop gains.
+
+        Returns
+        -------
+        QuatGains
+        """
         prm = params or ControllerParams()
         lee = LeeGains.scaled(prm)
         return cls(c=2.0 * lee.k_R, k_omega=lee.k_Omega, delta=mrp_to_quat_hysteresis(prm.delta))
@@ -135,7 +156,20 @@ class QuatGains:
 def quat_param_vector(params: ControllerParams | None = None,
                       gains: QuatGains | None = None) -> np.ndarray:
     """Parameter vector of :func:`quat_hybrid_kernel`: ``params.as_array()`` (the MRP law's,
-    read by :func:`law_kernel`) then ``c, K_w, delta`` at ``N_PARAM .. N_PARAM + 2``."""
+    read by :func:`law_kernel`) then ``c, K_w, delta`` at ``N_PARAM .. N_PARAM + 2``.
+
+    Parameters
+    ----------
+    params : ControllerParams
+        Gains and model.
+    gains : QuatGains or None
+        Default :meth:`QuatGains.scaled` of ``params``.
+
+    Returns
+    -------
+    ndarray
+        ``params.as_array()`` followed by the gains.
+    """
     prm = params or ControllerParams()
     g = gains or QuatGains.scaled(prm)
     return np.concatenate([prm.as_array(), [g.c, g.k_omega, g.delta]])
@@ -159,7 +193,7 @@ def quat_hybrid_kernel(x, r, h, P, out):
         Written in the layout :data:`QH_BLOCKS` (the MRP law's output in ``out["law"]``).
     """
     c, k_w, delta = P[_C], P[_C + 1], P[_C + 2]
-    law_kernel(x, r, 0.0, P, out[_L0:])
+    law_kernel(x, r, _Z0, 0.0, P, out[_L0:])
     q_d = unit4(out, _QD)  # unit already; normalising costs nothing of note
     w_d, dw_d = vec3(out, _WD), vec3(out, _DWD)
     q, w = unit4(x, 6), vec3(x, 10)
@@ -184,7 +218,7 @@ def quat_hybrid_kernel(x, r, h, P, out):
     out[16] = -delta - hh * q_err[0]
 
 
-class QuatHybridController(KernelController):
+class QuatHybridController(BaselineController):
     """Sampled hybrid quaternion controller with the :class:`HybridController` interface.
 
     Memory ``h`` (reported as ``mrp_set``): the one given, else ``sign(q~0)`` at the first
@@ -207,6 +241,8 @@ class QuatHybridController(KernelController):
 
     kernel = quat_hybrid_kernel
     slices = QH_SLICE
+    h_index = QH_SLICE["h"].start
+    margin_index = QH_SLICE["jump_margin"].start
     checks_assumption1 = True
 
     def __init__(self, params: ControllerParams | None = None, gains: QuatGains | None = None,
@@ -216,11 +252,6 @@ class QuatHybridController(KernelController):
         super().__init__(prm, quat_param_vector(prm, self.gains), mrp_set=mrp_set,
                          max_jumps=max_jumps)
 
-    def _initial_set(self, x: np.ndarray, r: np.ndarray) -> int:
-        return int(self.evaluate(x, r, 0)[QH_SLICE["h"].start])
-
-    def _jump_due(self, out: np.ndarray, h: int) -> bool:
-        return bool(out[_JM] > 0.0)
 
 
 def quat_hybrid_iosys(params: ControllerParams | None = None, gains: QuatGains | None = None,
@@ -228,7 +259,25 @@ def quat_hybrid_iosys(params: ControllerParams | None = None, gains: QuatGains |
                       diagnostics: tuple[str, ...] = ()) -> ct.NonlinearIOSystem:
     """:func:`quat_hybrid_kernel` as a python-control block; the memory ``h`` is the
     python-control parameter ``mrp_set`` (owned by the caller, as for
-    :func:`~mrpquad_ctrl.iosys.controller_iosys`)."""
+    :func:`~mrpquad_ctrl.iosys.controller_iosys`).
+
+    Parameters
+    ----------
+    params : ControllerParams, optional
+        Gains and model.
+    gains : QuatGains, optional
+        Attitude gains.
+    mrp_set : {+1, -1}
+        Default of the memory parameter ``mrp_set``.
+    name : str
+        System name.
+    diagnostics : tuple of str
+        Extra outputs (names of :data:`QH_BLOCKS`).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
     prm = params or ControllerParams()
     return kernel_iosys(quat_hybrid_kernel, quat_param_vector(prm, gains), QH_SLICE,
                         name=name, mrp_set=mrp_set, diagnostics=diagnostics, params=prm)

@@ -1,10 +1,10 @@
-"""Monte-Carlo campaigns: a compiled batch simulator, a scenario library, per-run metrics and
-a campaign runner that scales from one machine (``prange`` over runs) to a Dask cluster.
+"""Monte-Carlo campaigns: a compiled batch simulator, per-run metrics and a campaign runner
+over the scenarios of :mod:`mrpquad_ctrl.scenarios` that scales from one machine (``prange``
+over runs) to a Dask cluster.
 
 * :mod:`.batch` -- :func:`simulate_batch`: N sampled-data runs advanced together by one
   compiled loop (:func:`mrpquad_ctrl.hybrid.hybrid_step_kernel` per sample, the plant's own
   compiled RK4), equal run by run to :func:`mrpquad_ctrl.simulate_sampled`.
-* :mod:`.library` -- the scenarios of ``scenario_library.toml`` and their random draws.
 * :mod:`.metrics` -- per-run metrics, vectorised over runs.
 * :mod:`.campaign` -- :func:`run_campaign` (seeded, chunking-independent; local or Dask) and
   its outputs (CSV, Parquet, summary JSON, figures).

@@ -15,8 +15,8 @@ Controllers
 n_out, log_row, param_vector)``. A step kernel has the signature of
 :func:`~mrpquad_ctrl.hybrid.hybrid_step_kernel`; a controller written as a kernel
 ``kernel(x, r, h, P, out)`` (the baselines ``lee_se3`` and ``quat_hybrid``) joins the table
-through :func:`kernel_step` (memory ``h`` with the jump rule of
-:class:`~mrpquad_ctrl.baselines.common.KernelController`) or :func:`law_step` (``h`` held).
+through :func:`~mrpquad_ctrl.hybrid.kernel_step`, the same compiled sample its one-run
+controller (:class:`~mrpquad_ctrl.baselines.common.BaselineController`) runs.
 Each row also names its output size, its compiled log-row function (the
 :data:`LOG_CHANNELS` read from its own output layout) and how a run's parameter vector is
 built from :class:`ControllerParams`. The compiled loop is built per (step, log row) by
@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from mrpquad_models.quadrotor import PlantParams, _output_kernel, _rk4_kernel
+from mrpquad_models.quadrotor import PlantParams, _rk4_kernel
 
 from ..baselines.lee_se3 import LEE_SLICE, N_LEE_OUT, lee_param_vector, lee_se3_kernel
 from ..baselines.quat_hybrid import N_QH_OUT, QH_SLICE, quat_hybrid_kernel, quat_param_vector
@@ -48,19 +48,20 @@ from ..hybrid import (
     N_MEM,
     RULE_CODES,
     STEP_CAPPED,
-    STEP_IN_JUMP_SET,
     STEP_JUMPED,
     hybrid_step_kernel,
+    kernel_step,
 )
-from ..law import _BATCH_LOCK, LAW_SLICE, N_LAW_OUT, N_PARAM, _all_finite, _input_status
+from ..law import _BATCH_LOCK, LAW_SLICE, N_LAW_OUT, N_PARAM, _input_status
 from ..params import ControllerParams
 from ..rotations import qconj, qrot
 from ..signals import N_REF, N_STATE
 from ..simulate import MAX_SUBSTEPS, _check_count, _check_time
+from ..simulate import _measure_noisy as _measure
 from ..trajectory import Trajectory
 
 __all__ = ["CONTROLLERS", "LOG_CHANNELS", "STATUS_NAMES", "BatchController", "BatchResult",
-           "batch_kernel", "kernel_step", "law_step", "simulate_batch"]
+           "batch_kernel", "simulate_batch"]
 
 #: Channels of :attr:`BatchResult.log` (one value per logged sample and run):
 #: ``pos_err`` |p~| (m); ``att_err`` geodesic angle of the attitude error E = R_d^T R,
@@ -83,36 +84,6 @@ _SP = LAW_SLICE["sat_p"].start
 _H = LAW_SLICE["h"].start
 _I_MP = 5  # PARAM_LAYOUT index of M_p
 _I_DELTA = 7  # PARAM_LAYOUT index of delta
-_U64 = np.uint64
-
-
-@njit(cache=True)
-def _normal(key, counter):
-    """Standard normal number from (key, counter): splitmix64 hashing + Box-Muller. A pure
-    function of its arguments, so a run's noise does not depend on threads or chunking."""
-    out = np.empty(2)
-    for j in range(2):
-        z = key + _U64(2 * counter + j + 1) * _U64(0x9E3779B97F4A7C15)
-        z = (z ^ (z >> _U64(30))) * _U64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> _U64(27))) * _U64(0x94D049BB133111EB)
-        z = z ^ (z >> _U64(31))
-        out[j] = (float(z >> _U64(11)) + 1.0) * (1.0 / 9007199254740992.0)
-    return math.sqrt(-2.0 * math.log(out[0])) * math.cos(2.0 * math.pi * out[1])
-
-
-@njit(cache=True)
-def _measure(x, k, noise_std, key, y):
-    """Plant output (q normalised) plus seeded noise ``noise_std`` (q re-normalised)."""
-    y[:] = _output_kernel(x)
-    noisy = False
-    for c in range(N_STATE):
-        if noise_std[c] > 0.0:
-            y[c] += noise_std[c] * _normal(key, k * N_STATE + c)
-            noisy = True
-    if noisy:
-        n = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-        for c in range(6, 10):
-            y[c] /= n
 
 
 @njit(cache=True, error_model="numpy")
@@ -163,7 +134,8 @@ def _batch_loop(step, log_row):
             for k in range(n + 1):
                 _measure(x, k, noise_std, keys[i], y)
                 r[:] = R[ref_of[i], k]
-                s, _ = step(y, r, mem, Pi, delta, rule_code, max_jumps, out, other, mem_out)
+                s, _ = step(y, r, k * dt, mem, Pi, delta, rule_code, max_jumps, out, other,
+                            mem_out)
                 if s < 0:
                     st, lst = (STATUS_BAD_START, -1) if k == 0 else (STATUS_DIVERGED, k - 1)
                     break
@@ -203,74 +175,6 @@ def batch_kernel(step, log_row=_log_row):
     function ``log_row`` (compiled once per process and pair; the loop's source is
     :func:`_batch_loop`; ``out``/``other`` are sized by the loop's ``n_out`` argument)."""
     return njit(parallel=True, error_model="numpy")(_batch_loop(step, log_row))
-
-
-@cache
-def law_step(law):
-    """A step kernel from a law kernel ``law(x, r, h, P, out)``: the memory's ``h`` is passed
-    to the law unchanged at every sample (no jump logic), so a memoryless controller or one
-    that keeps its own memory elsewhere joins :data:`CONTROLLERS` as
-    ``BatchController(law_step(kernel), "never")``."""
-
-    @njit(error_model="numpy")
-    def step(x, r, mem, P, delta, rule_code, max_jumps, out, other, mem_out):
-        mem_out[:] = mem
-        law(x, r, mem[0], P, out)
-        for v in out:
-            if not np.isfinite(v):
-                return -1, np.nan
-        return 0, 0.0
-
-    return step
-
-
-@cache
-def kernel_step(kernel, h_index: int, margin_index: int):
-    """A step kernel from a hybrid kernel ``kernel(x, r, h, P, out)``: the sample of
-    :meth:`mrpquad_ctrl.baselines.common.KernelController.update`.
-
-    The memory ``h`` is the memory's, or at the first sample (``h = 0``) the kernel's own
-    choice: ``out[h_index]`` of the output at ``h = 0`` if ``h_index >= 0``, else +1. The
-    kernel is evaluated in ``h``; if ``margin_index >= 0`` and ``out[margin_index] > 0`` a
-    jump is due: with ``max_jumps`` jumps made already the step reports ``STEP_CAPPED`` and
-    keeps ``h``, otherwise it evaluates the kernel in ``-h`` into ``other``, flips ``h`` and
-    counts the jump (``STEP_JUMPED``). ``rule_code`` and ``delta`` are not read (the
-    kernel's parameter vector holds its own rule data).
-
-    Unlike :class:`~mrpquad_ctrl.baselines.common.KernelController` there is no sign lift of
-    ``q`` and ``q_r``: the batch plant's quaternion is integrated continuously and the
-    reference is sampled from one trajectory, so the lift is the identity here (the batch
-    equals the one-run controller run by run; see ``tests/test_batch_baselines.py``).
-    """
-
-    @njit(error_model="numpy")
-    def step(x, r, mem, P, delta, rule_code, max_jumps, out, other, mem_out):
-        mem_out[:] = mem
-        h = mem[0]
-        if h == 0.0:
-            if h_index >= 0:
-                kernel(x, r, 0.0, P, out)
-                if not _all_finite(out):
-                    return -1, np.nan
-                h = out[h_index]
-            else:
-                h = 1.0
-        kernel(x, r, h, P, out)
-        if not _all_finite(out):
-            return -1, np.nan
-        mem_out[0] = h
-        if margin_index < 0 or not out[margin_index] > 0.0:
-            return 0, 0.0
-        if mem[1] >= max_jumps:
-            return STEP_IN_JUMP_SET | STEP_CAPPED, 0.0
-        kernel(x, r, -h, P, other)
-        if not _all_finite(other):
-            return -2, np.nan
-        mem_out[0] = -h
-        mem_out[1] = mem[1] + 1.0
-        return STEP_IN_JUMP_SET | STEP_JUMPED, 0.0
-
-    return step
 
 
 class BatchController(NamedTuple):
@@ -353,7 +257,8 @@ def _quat_params(params: ControllerParams) -> np.ndarray:
 
 
 #: The one table controller name -> batch step kernel (every name of
-#: ``mrpquad_ctrl.controllers.CONTROLLER_NAMES``; the baselines through :func:`kernel_step`).
+#: ``mrpquad_ctrl.controllers.CONTROLLER_NAMES``; the baselines through
+#: :func:`~mrpquad_ctrl.hybrid.kernel_step`).
 CONTROLLERS: dict[str, BatchController] = {
     "mrp_hybrid": BatchController(hybrid_step_kernel, None,
                                   "MRP hybrid backstepping, jump rule of the parameters (35)"),
@@ -403,6 +308,8 @@ class BatchResult:
     x, u : arrays or None
         With ``full_log``: plant state (N, n+1, 13) and applied ``T, tau, h`` (N, n+1, 5) at
         every sample (NaN after the stop).
+    extra : dict
+        Free-form additions of a caller (empty by default).
     """
 
     t: np.ndarray
@@ -418,7 +325,17 @@ class BatchResult:
     extra: dict = field(default_factory=dict)
 
     def channel(self, name: str) -> np.ndarray:
-        """(N, K) log of the channel ``name``."""
+        """(N, K) log of the channel ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A :data:`LOG_CHANNELS` name.
+
+        Returns
+        -------
+        (N, K) ndarray
+        """
         return self.log[:, :, LOG_CHANNELS.index(name)]
 
     @property
@@ -466,8 +383,10 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     t_final : float
         Horizon (s); ``n = round(t_final / dt)`` samples after the first.
     references : (M, n+1, 25) array, optional
-        Per-run reference samples instead of ``trajectory``; ``ref_index`` (N,) picks the
-        row block of each run (default: run i uses block i, or block 0 if M = 1).
+        Per-run reference samples instead of ``trajectory``.
+    ref_index : (N,) int array_like, optional
+        The block of ``references`` each run uses (default: run i uses block i, or block 0
+        if M = 1).
     params : ControllerParams or sequence of N, optional
         Gains and model, shared or per run (default the paper's).
     dt, substeps : float, int

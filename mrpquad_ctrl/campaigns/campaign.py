@@ -16,8 +16,11 @@ ZOH, RK4 plant; every controller). ``"continuous"`` runs each start through
 :func:`~mrpquad_ctrl.simulate_hybrid` -- the continuous hybrid closed loop (35) of the paper,
 jumps located as events, the flow integrated by the compiled DOP853 of
 :mod:`mrpquad_ctrl.flow` -- for ``mrp_hybrid`` on the rigid-body plant without measurement
-noise; the metrics are computed on the same ``dt`` grid. Locally the chunks run on a thread
-per core (the compiled flow releases the GIL). Memoryless switching (``delta = 0``) has no
+noise; the metrics are computed on the same ``dt`` grid. Locally the chunks run in worker
+processes (``workers``, default one per core; :func:`run_campaign`): a thread per core
+scaled only 1.3x on 2 cores, because the Python between the compiled flow slices (event
+handling, logs, metrics) holds the GIL. Each worker runs numba on one thread, and every run
+is independent of the others, so the result does not depend on the number of workers. Memoryless switching (``delta = 0``) has no
 continuous-time meaning (the jump map lands back in the jump set: Zeno), and the baselines
 have no continuous hybrid simulator here, so a continuous campaign of those is refused.
 """
@@ -35,8 +38,8 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ParameterError
+from ..scenarios import Scenario, draw_initial_states, get_scenario
 from .batch import LOG_CHANNELS, get_controller, simulate_batch
-from .library import LibraryScenario, draw_initial_states, load_scenario
 from .metrics import METRIC_NAMES, batch_metrics, run_metrics
 
 __all__ = ["SIMULATORS", "CampaignResult", "run_campaign", "run_chunk", "summarize",
@@ -81,7 +84,17 @@ class CampaignResult:
     simulator: str = "sampled"
 
     def success_rate(self, controller: str) -> float:
-        """Fraction of successful runs (see :mod:`.metrics`)."""
+        """Fraction of successful runs (see :mod:`.metrics`).
+
+        Parameters
+        ----------
+        controller : str
+            A controller of the campaign.
+
+        Returns
+        -------
+        float
+        """
         return float(np.mean(self.metrics[controller]["success"]))
 
 
@@ -127,7 +140,7 @@ def _runs_metrics(results, params, t_final: float, dt: float) -> dict[str, np.nd
     return {k: np.array(v) for k, v in cols.items()}
 
 
-def _run_one_path(sc: LibraryScenario, controller: str, X0: np.ndarray, t_final: float,
+def _run_one_path(sc: Scenario, controller: str, X0: np.ndarray, t_final: float,
                   dt: float, substeps: int) -> dict[str, np.ndarray]:
     """Runs of a scenario whose plant is not the compiled rigid body: one
     :func:`~mrpquad_ctrl.simulate_sampled` each (the realistic plants)."""
@@ -147,13 +160,13 @@ def _run_one_path(sc: LibraryScenario, controller: str, X0: np.ndarray, t_final:
     return _runs_metrics(results, sc.params, t_final, dt)
 
 
-def check_continuous(sc: LibraryScenario, controller: str) -> None:
+def check_continuous(sc: Scenario, controller: str) -> None:
     """Raise ParameterError if ``controller`` on ``sc`` has no continuous campaign (see the
     module notes).
 
     Parameters
     ----------
-    sc : LibraryScenario
+    sc : Scenario
         The scenario.
     controller : str
         A controller name.
@@ -176,7 +189,7 @@ def check_continuous(sc: LibraryScenario, controller: str) -> None:
                              f"measurements")
 
 
-def _run_continuous(sc: LibraryScenario, X0: np.ndarray, t_final: float, dt: float
+def _run_continuous(sc: Scenario, X0: np.ndarray, t_final: float, dt: float
                     ) -> dict[str, np.ndarray]:
     """Runs of ``mrp_hybrid`` by :func:`~mrpquad_ctrl.simulate_hybrid`, one each."""
     from ..iosys import closed_loop_iosys
@@ -187,7 +200,7 @@ def _run_continuous(sc: LibraryScenario, X0: np.ndarray, t_final: float, dt: flo
     return _runs_metrics(results, sc.params, t_final, dt)
 
 
-def run_chunk(scenario: str, controller: str, X0: np.ndarray, keys: np.ndarray,
+def run_chunk(scenario: Scenario, controller: str, X0: np.ndarray, keys: np.ndarray,
               t_final: float, dt: float = 0.01, substeps: int = 10, log_every: int = 1,
               simulator: str = "sampled") -> dict[str, np.ndarray]:
     """Metrics of the runs ``X0`` (with noise keys ``keys``) of a library scenario under one
@@ -195,8 +208,9 @@ def run_chunk(scenario: str, controller: str, X0: np.ndarray, keys: np.ndarray,
 
     Parameters
     ----------
-    scenario : str
-        Library scenario name.
+    scenario : Scenario
+        The scenario, resolved once by the campaign (:func:`~mrpquad_ctrl.scenarios.get_scenario`)
+        and passed to every chunk as it is (pickled to a Dask worker or a worker process).
     controller : str
         Controller name.
     X0 : (N, 13) array
@@ -213,7 +227,9 @@ def run_chunk(scenario: str, controller: str, X0: np.ndarray, keys: np.ndarray,
     dict of (N,) arrays
         The metrics (:data:`~mrpquad_ctrl.campaigns.metrics.METRIC_NAMES`).
     """
-    sc = load_scenario(scenario)
+    sc = scenario
+    if not isinstance(sc, Scenario):
+        raise ParameterError(f"run_chunk needs a resolved Scenario, got {scenario!r}")
     get_controller(controller)
     if simulator == "continuous":
         check_continuous(sc, controller)
@@ -226,21 +242,43 @@ def run_chunk(scenario: str, controller: str, X0: np.ndarray, keys: np.ndarray,
     return batch_metrics(res)
 
 
+def _worker_init() -> None:
+    """Initializer of a campaign worker process: numba on one thread (the workers are the
+    parallelism)."""
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def _process_pool(workers: int):
+    """A process pool of ``workers`` campaign workers (fork where the platform has it: the
+    children inherit the loaded kernels; numba's workqueue layer is fork-safe)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("fork" if "fork" in methods else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+
 def _chunks(runs: int, size: int) -> list[slice]:
     return [slice(a, min(a + size, runs)) for a in range(0, runs, size)]
 
 
-def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
+def run_campaign(scenario: str | Scenario, controllers, runs: int, seed: int = 0, *,
                  backend: str = "local", scheduler=None, chunk_size: int | None = None,
                  t_final: float | None = None, dt: float = 0.01, substeps: int = 10,
                  log_every: int = 1, simulator: str = "sampled",
-                 progress: Callable[[int], None] | None = None) -> CampaignResult:
+                 progress: Callable[[int], None] | None = None,
+                 workers: int | None = None) -> CampaignResult:
     """Run ``runs`` seeded runs of a library scenario under each controller.
 
     Parameters
     ----------
-    scenario : str
-        A :func:`~mrpquad_ctrl.campaigns.library.library_names` entry.
+    scenario : str or Scenario
+        A :func:`~mrpquad_ctrl.scenarios.scenario_names` entry, or a scenario resolved by
+        :func:`~mrpquad_ctrl.scenarios.get_scenario` (e.g. from a library file of one's own).
+        It is resolved once here; every chunk receives the same :class:`Scenario`.
     controllers : sequence of str
         :data:`~mrpquad_ctrl.campaigns.batch.CONTROLLERS` names.
     runs : int
@@ -248,8 +286,9 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
     seed : int
         ``SeedSequence(seed).spawn(runs)``: one child per run.
     backend : {"local", "dask"}
-        ``"dask"`` needs ``scheduler`` (an address such as ``"tcp://host:8786"`` or a
-        ``dask.distributed.Client``).
+        ``"dask"`` needs ``scheduler``.
+    scheduler : str or dask.distributed.Client, optional
+        The Dask scheduler: an address such as ``"tcp://host:8786"`` or a client.
     chunk_size : int, optional
         Runs per task (default :data:`DEFAULT_CHUNK`); the results do not depend on it.
     t_final : float, optional
@@ -261,6 +300,10 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
         See the module notes; ``"continuous"`` runs ``mrp_hybrid`` only.
     progress : callable, optional
         Called with the number of runs finished so far (all controllers), e.g. a tqdm bar.
+    workers : int, optional
+        Worker processes of a local continuous campaign (default: one per core; 1 runs the
+        chunks in this process). The results do not depend on it. A sampled campaign is one
+        compiled parallel batch per chunk and ignores it.
 
     Returns
     -------
@@ -276,15 +319,20 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
     if simulator not in SIMULATORS:
         raise ParameterError(f"simulator must be one of {SIMULATORS}, got {simulator!r}")
     continuous = simulator == "continuous"
-    sc = load_scenario(scenario)
+    sc = scenario if isinstance(scenario, Scenario) else get_scenario(scenario)
     for c in controllers:
         get_controller(c)
         if continuous:
             check_continuous(sc, c)
     tf = sc.t_final if t_final is None else float(t_final)
     X0, keys = draw_initial_states(sc, np.random.SeedSequence(int(seed)).spawn(int(runs)))
-    parts = _chunks(int(runs), chunk_size or (DEFAULT_CHUNK_CONTINUOUS if continuous
-                                              else DEFAULT_CHUNK))
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ParameterError(f"workers must be an integer >= 1, got {workers!r}")
+    if chunk_size is None and continuous:  # about four chunks per worker, for the balance
+        chunk_size = max(1, min(DEFAULT_CHUNK_CONTINUOUS, -(-int(runs) // (4 * int(workers)))))
+    parts = _chunks(int(runs), chunk_size or DEFAULT_CHUNK)
     tasks = [(c, s) for c in controllers for s in parts]
     done = [0]
 
@@ -294,12 +342,12 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
             progress(done[0])
 
     results: dict[tuple[str, int], dict] = {}
-    if backend == "local" and continuous:  # a thread per core: the compiled flow drops the GIL
-        from concurrent.futures import ThreadPoolExecutor, as_completed
+    if backend == "local" and continuous and workers > 1 and len(tasks) > 1:
+        from concurrent.futures import as_completed
 
-        pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1)
+        pool = _process_pool(min(int(workers), len(tasks)))
         try:
-            futs = {pool.submit(run_chunk, scenario, c, X0[s], keys[s], tf, dt, substeps,
+            futs = {pool.submit(run_chunk, sc, c, X0[s], keys[s], tf, dt, substeps,
                                 log_every, simulator): (c, s) for c, s in tasks}
             for fut in as_completed(futs):
                 c, s = futs[fut]
@@ -309,8 +357,8 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
             pool.shutdown(wait=True, cancel_futures=True)
     elif backend == "local":
         for c, s in tasks:
-            results[c, s.start] = run_chunk(scenario, c, X0[s], keys[s], tf, dt, substeps,
-                                            log_every)
+            results[c, s.start] = run_chunk(sc, c, X0[s], keys[s], tf, dt, substeps,
+                                            log_every, simulator)
             tick(s)
     elif backend == "dask":
         if scheduler is None:
@@ -319,7 +367,7 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
 
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
-            futs = {client.submit(run_chunk, scenario, c, X0[s], keys[s], tf, dt, substeps,
+            futs = {client.submit(run_chunk, sc, c, X0[s], keys[s], tf, dt, substeps,
                                   log_every, simulator, pure=False): (c, s) for c, s in tasks}
             for fut in as_completed(futs):
                 c, s = futs[fut]
@@ -332,7 +380,7 @@ def run_campaign(scenario: str, controllers, runs: int, seed: int = 0, *,
         raise ParameterError(f"backend must be 'local' or 'dask', got {backend!r}")
     metrics = {c: {k: np.concatenate([results[c, s.start][k] for s in parts])
                    for k in METRIC_NAMES} for c in controllers}
-    return CampaignResult(scenario, int(seed), int(runs), controllers, metrics, X0, tf,
+    return CampaignResult(sc.name, int(seed), int(runs), controllers, metrics, X0, tf,
                           simulator)
 
 
@@ -345,7 +393,17 @@ def _q(v: np.ndarray) -> dict[str, float | None]:
 
 def summarize(res: CampaignResult) -> dict:
     """``summary.json``'s content: per controller the runs, success rate and metric quantiles
-    (NaN-free: a metric without finite values gives ``null``)."""
+    (NaN-free: a metric without finite values gives ``null``).
+
+    Parameters
+    ----------
+    res : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    dict
+    """
     out = {"mrpquad_version": __version__, "scenario": res.scenario, "seed": res.seed,
            "runs": res.runs, "t_final": res.t_final, "simulator": res.simulator,
            "success_definition": "reached t_final, final |p~| < 5 cm and attitude error "
@@ -363,17 +421,49 @@ def summarize(res: CampaignResult) -> dict:
     return out
 
 
-def _table(res: CampaignResult):
-    import pyarrow as pa
-
-    cols: dict[str, list] = {"controller": [], "run": []}
-    for c in res.controllers:
-        cols["controller"] += [c] * res.runs
-        cols["run"] += list(range(res.runs))
-    arrays = {"controller": pa.array(cols["controller"]), "run": pa.array(cols["run"])}
+def _columns(res: CampaignResult) -> dict[str, np.ndarray]:
+    """The per-run table: ``controller``, ``run`` and every metric of :data:`METRIC_NAMES`."""
+    cols = {"controller": np.repeat(np.array(res.controllers, dtype=object), res.runs),
+            "run": np.tile(np.arange(res.runs), len(res.controllers))}
     for k in METRIC_NAMES:
-        arrays[k] = pa.array(np.concatenate([res.metrics[c][k] for c in res.controllers]))
-    return pa.table(arrays)
+        cols[k] = np.concatenate([res.metrics[c][k] for c in res.controllers])
+    return cols
+
+
+def _write_csv(cols: dict[str, np.ndarray], path: Path) -> None:
+    """``runs.csv`` with the standard library (no optional dependency): repr-exact floats,
+    booleans as true/false, NaN/inf as ``nan``/``inf``."""
+    import csv
+
+    def cell(v):
+        if isinstance(v, (bool, np.bool_)):
+            return "true" if v else "false"
+        if isinstance(v, (float, np.floating)):
+            return repr(float(v))
+        return v if isinstance(v, str) else int(v)
+
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(cols))
+        for row in zip(*cols.values()):
+            w.writerow([cell(v) for v in row])
+
+
+#: The note printed when the optional Parquet writer is missing.
+PARQUET_SKIPPED = ("runs.parquet not written: the Parquet writer pyarrow is not installed "
+                   "(pip install 'mrpquad[campaigns]'); runs.csv has the same table")
+
+
+def _write_parquet(cols: dict[str, np.ndarray], path: Path) -> bool:
+    """``runs.parquet`` if pyarrow is importable; False (nothing written) if it is not."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    arrays = {k: pa.array(list(v) if v.dtype == object else v) for k, v in cols.items()}
+    pq.write_table(pa.table(arrays), path)
+    return True
 
 
 def _plots(res: CampaignResult, folder: Path) -> list[Path]:
@@ -419,15 +509,27 @@ def _plots(res: CampaignResult, folder: Path) -> list[Path]:
 
 
 def write_outputs(res: CampaignResult, folder: Path) -> dict:
-    """Write ``runs.csv``, ``runs.parquet``, ``summary.json`` and the figures into
-    ``folder`` (which must exist); return the summary."""
-    import pyarrow.csv as pcsv
-    import pyarrow.parquet as pq
+    """Write ``runs.csv``, ``runs.parquet`` (if pyarrow is installed), ``summary.json`` and
+    the figures into ``folder`` (which must exist).
 
-    table = _table(res)
-    pcsv.write_csv(table, folder / "runs.csv")
-    pq.write_table(table, folder / "runs.parquet")
+    Parameters
+    ----------
+    res : CampaignResult
+        The campaign.
+    folder : Path
+        Existing output folder.
+
+    Returns
+    -------
+    dict
+        The summary (:func:`summarize`); its ``notes`` list says what was not written and
+        why (the Parquet file without pyarrow).
+    """
+    cols = _columns(res)
+    _write_csv(cols, folder / "runs.csv")
+    notes = [] if _write_parquet(cols, folder / "runs.parquet") else [PARQUET_SKIPPED]
     summary = summarize(res)
+    summary["notes"] = notes
     (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False)
                                          + "\n")
     _plots(res, folder)

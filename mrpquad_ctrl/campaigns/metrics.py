@@ -158,7 +158,20 @@ def run_metrics(t: np.ndarray, channels: dict[str, np.ndarray], completed: np.nd
 
 
 def batch_metrics(res, **kw) -> dict[str, np.ndarray]:
-    """:func:`run_metrics` of a :class:`~mrpquad_ctrl.campaigns.batch.BatchResult`."""
+    """:func:`run_metrics` of a :class:`~mrpquad_ctrl.campaigns.batch.BatchResult`.
+
+    Parameters
+    ----------
+    res : BatchResult
+        The batch.
+    **kw
+        Passed to :func:`run_metrics`.
+
+    Returns
+    -------
+    dict of (N,) arrays
+        The metrics (:data:`METRIC_NAMES`).
+    """
     from .batch import LOG_CHANNELS, STATUS_OK
 
     ch = {c: res.log[:, :, i] for i, c in enumerate(LOG_CHANNELS)}

@@ -33,6 +33,9 @@ Commands
     (:mod:`mrpquad_fmu`).
 ``cosim``
     Co-simulate the controller FMU against a plant FMU through fmpy (:mod:`.cosim`).
+``identify``
+    Estimate the thrust and rotor-drag coefficients from a flight log and write a vehicle
+    file, a report and a confidence figure (:mod:`mrpquad_ctrl.identify`).
 
 The parser is built in :mod:`.parser`; each command has a handler module (:mod:`.simulate`,
 :mod:`.linearize`, :mod:`.fmu`, :mod:`.cosim`) with ``run(args) -> int``, imported only when
@@ -67,27 +70,45 @@ from __future__ import annotations
 import sys
 
 from ..errors import CLIError, MRPQuadError
+from .interrupt import raise_if_interrupted, sigint_guard
 from .parser import build_parser
 
 __all__ = ["CLIError", "build_parser", "main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``mrpquad`` console script; returns the exit code."""
+    """Entry point of the ``mrpquad`` console script; returns the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (0, 1, 2 or 130; see the module docstring).
+    """
     parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help (0) or a usage error (2, message printed)
-        return exc.code if isinstance(exc.code, int) else 2
-    if args.command is None:
-        parser.print_help(sys.stderr)
-        return 2
-    try:
-        return int(args.func(args))
-    except MRPQuadError as exc:
-        print(f"mrpquad {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"mrpquad {args.command}: interrupted; no partial output was kept",
-              file=sys.stderr)
-        return 130
+    command = "mrpquad"
+    with sigint_guard():
+        try:
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help/--version (0) or a usage error (2, printed)
+                return exc.code if isinstance(exc.code, int) else 2
+            if args.command is None:
+                parser.print_help(sys.stderr)
+                return 2
+            command = f"mrpquad {args.command}"
+            try:
+                rc = int(args.func(args))
+            except MRPQuadError as exc:
+                raise_if_interrupted()  # an interrupt some library turned into an error
+                print(f"{command}: error: {exc}", file=sys.stderr)
+                return 2
+            raise_if_interrupted()
+            return rc
+        except KeyboardInterrupt:
+            print(f"{command}: interrupted; no partial output was kept", file=sys.stderr)
+            return 130

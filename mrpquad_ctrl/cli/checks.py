@@ -34,6 +34,14 @@ def finite_number(name: str, x: float, positive: bool = False,
 
 
 def check_step(dt: float, t_final: float) -> None:
-    """Raise :class:`~mrpquad_ctrl.errors.CLIError` if the step ``--dt`` exceeds the horizon."""
+    """Raise :class:`~mrpquad_ctrl.errors.CLIError` if the step ``--dt`` exceeds the horizon.
+
+    Parameters
+    ----------
+    dt : float
+        The step (s).
+    t_final : float
+        The horizon (s).
+    """
     if dt > t_final:
         raise CLIError(f"--dt ({dt:g} s) must not exceed the horizon ({t_final:g} s)")

@@ -11,17 +11,33 @@ __all__ = ["format_library", "run"]
 
 
 def format_library() -> str:
-    """The scenario library, one ``name  plant  description`` line per scenario."""
-    from ..campaigns.library import library_names, load_scenario
+    """The scenario library, one ``name  plant  description`` line per scenario.
 
-    rows = [(n, load_scenario(n).plant, load_scenario(n).description) for n in library_names()]
+    Returns
+    -------
+    str
+    """
+    from ..scenarios import get_scenario, scenario_names
+
+    rows = [(n, get_scenario(n).plant, get_scenario(n).description) for n in scenario_names()]
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     return "\n".join(f"{n.ljust(w0)}  {p.ljust(w1)}  {d}" for n, p, d in rows)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``mrpquad compare``."""
+    """Handler of ``mrpquad compare``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     if args.list:
         print(format_library())
         return 0

@@ -21,6 +21,7 @@ from ..cosim.ssp import write_ssp
 from ..errors import CLIError, CosimError, FMUFileError
 from ..scenarios import get_scenario
 from .checks import check_step, finite_number
+from .interrupt import raise_if_interrupted
 from .output import check_destination, distinct_paths, staged_file, staged_folder
 
 #: Largest --substeps (the plant FMU's Integer parameter; each doStep runs that many RK4
@@ -32,6 +33,11 @@ __all__ = ["run", "run_libcosim"]
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``mrpquad cosim``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
 
     Returns
     -------
@@ -77,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
             "scenario": sc.name, "substeps": args.substeps}
     try:
         with contextlib.ExitStack() as stack:
-            tmp_out = stack.enter_context(staged_folder(out))
+            tmp_out = stack.enter_context(staged_folder(out, "cosim"))
             ssp_tmp = None
             if ssp is not None:  # inside --out: written with the set; elsewhere: on its own
                 ssp_tmp = (tmp_out / ssp.relative_to(out) if ssp.is_relative_to(out)
@@ -94,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
                 res = libcosim_cosimulate(args.controller, args.plant, sc, t_final=t_final,
                                           dt=args.dt, substeps=args.substeps,
                                           ssp_path=ssp_tmp)
+            raise_if_interrupted()  # a step refused because Ctrl-C hit the FMU's Python
             if args.ssp is not None:
                 info["ssp"] = str(args.ssp)
             for inst, status, category, msg in res.log:
@@ -102,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
                           file=sys.stderr)
             write_cosim_outputs(res, tmp_out, sc.params, info)
     except CosimError as exc:
+        raise_if_interrupted()  # a Ctrl-C inside a Python FMU becomes an FMU error
         print(f"mrpquad cosim: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:  # the outputs, the SSP file or a temporary folder
@@ -121,7 +129,18 @@ def run(args: argparse.Namespace) -> int:
 
 def run_libcosim(args: argparse.Namespace) -> int:
     """Handler of ``mrpquad libcosim-run SSP --steps N --dt S --out FILE.npz``: run an SSP with
-    libcosim in this process and save :func:`~mrpquad_ctrl.cosim.libcosim_run`'s arrays."""
+    libcosim in this process and save :func:`~mrpquad_ctrl.cosim.libcosim_run`'s arrays.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     res = libcosim_run(args.ssp, args.steps, args.dt, args.log_level)
     np.savez(args.out, **res)
     return 0

@@ -2,25 +2,117 @@
 
 Every command writes into a hidden staging folder (or file) next to its destination and
 moves it into place only when everything is written, with SIGINT blocked for the moment of
-the swap. An existing destination is replaced only when the user passed ``--overwrite``;
-otherwise the command refuses before doing any work, naming the flag, and leaves every file
-as it was. A Ctrl-C or an error while writing removes the staging copy and leaves the old
+the swap. A Ctrl-C or an error while writing removes the staging copy and leaves the old
 output untouched.
+
+An existing destination is replaced only when the user passed ``--overwrite`` *and* it is
+something mrpquad wrote, so that nothing a user put there is lost:
+
+* a folder holding the manifest :data:`MANIFEST_NAME` (written beside every output set,
+  listing its files) and no file the manifest does not list, or an empty folder;
+* a file that is an FMU or SSP package mrpquad generated (its ``modelDescription.xml`` or
+  ``SystemStructure.ssd`` names an ``mrpquad`` generation tool).
+
+Anything else is refused before any work, with a one-line message that says why.
 """
 
 from __future__ import annotations
 
 import contextlib
+import datetime
+import json
 import os
+import re
 import shutil
 import signal
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import OutputError
+from .interrupt import raise_if_interrupted
 
-__all__ = ["check_destination", "distinct_paths", "staged_file", "staged_folder"]
+__all__ = ["MANIFEST_NAME", "check_destination", "distinct_paths", "overwrite_refusal",
+           "staged_file", "staged_folder", "write_manifest"]
+
+#: The manifest every output folder holds: ``{"tool": "mrpquad", "version", "command",
+#: "created", "files": [relative paths]}``. ``--overwrite`` replaces a folder only if it has one.
+MANIFEST_NAME = ".mrpquad-output.json"
+
+#: Archive members whose ``generationTool`` attribute marks an FMU or SSP package of mrpquad.
+_ARCHIVE_DESCRIPTIONS = ("modelDescription.xml", "SystemStructure.ssd")
+
+
+def _archive_tool(path: Path) -> str | None:
+    """The ``generationTool`` of an FMU/SSP archive, or ``None`` (not a readable archive)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            for name in _ARCHIVE_DESCRIPTIONS:
+                if name in z.namelist():
+                    head = z.read(name)[:4096].decode("utf-8", "replace")
+                    m = re.search(r'generationTool\s*=\s*"([^"]*)"', head)
+                    return m.group(1) if m else ""
+    except (OSError, zipfile.BadZipFile, KeyError, RuntimeError):
+        return None
+    return None
+
+
+def _folder_files(folder: Path) -> list[str]:
+    """Every file and link below ``folder`` (relative POSIX paths, the manifest excluded)."""
+    out = []
+    for root, dirs, files in os.walk(folder):
+        rel = Path(root).relative_to(folder)
+        for name in files + [d for d in dirs if (Path(root) / d).is_symlink()]:
+            r = (rel / name).as_posix()
+            if r != MANIFEST_NAME:
+                out.append(r)
+    return sorted(out)
+
+
+def overwrite_refusal(full: Path) -> str | None:
+    """Why ``--overwrite`` must not replace the existing ``full``, or ``None`` if it may.
+
+    Parameters
+    ----------
+    full : Path
+        An existing destination (absolute).
+
+    Returns
+    -------
+    str or None
+        ``None`` for an empty folder, an mrpquad output folder whose every file its manifest
+        lists, or an FMU/SSP file mrpquad generated; otherwise the reason, for the message.
+    """
+    if full.is_symlink():
+        return "is a symbolic link, not an mrpquad output"
+    if full.is_dir():
+        manifest = full / MANIFEST_NAME
+        files = _folder_files(full)
+        if not manifest.is_file():
+            if not files and not any(full.iterdir()):
+                return None
+            shown = ", ".join(files[:3]) + (", ..." if len(files) > 3 else "")
+            return (f"is not an mrpquad output folder (no {MANIFEST_NAME}; it holds "
+                    f"{shown or 'empty folders'})")
+        try:
+            data = json.loads(manifest.read_text(encoding="utf-8"))
+            listed = set(data["files"]) if data.get("tool") == "mrpquad" else None
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            listed = None
+        if listed is None:
+            return f"has an unreadable {MANIFEST_NAME}, so it is not known to be mrpquad's"
+        extra = [f for f in files if f not in listed]
+        if extra:
+            shown = ", ".join(extra[:3]) + (", ..." if len(extra) > 3 else "")
+            return f"holds files mrpquad did not write ({shown})"
+        return None
+    if not full.is_file():
+        return "is not a regular file or folder"
+    tool = _archive_tool(full)
+    if tool is not None and tool.startswith("mrpquad"):
+        return None
+    return "is not an FMU or SSP package generated by mrpquad"
 
 
 def check_destination(path: Path, overwrite: bool, option: str = "--out") -> Path:
@@ -35,12 +127,18 @@ def check_destination(path: Path, overwrite: bool, option: str = "--out") -> Pat
     option : str
         The option's name, quoted in the message.
 
+    Returns
+    -------
+    Path
+        The absolute path.
+
     Raises
     ------
     OutputError
         The path is empty (``--out ''`` would write into the current folder), is the current
-        folder or a file system root, or exists (other than as an empty folder, which holds
-        nothing to lose) and ``overwrite`` is false.
+        folder or a file system root, exists (other than as an empty folder, which holds
+        nothing to lose) and ``overwrite`` is false, exists and is not an mrpquad output
+        (:func:`overwrite_refusal`), or its folder cannot be created or written.
     """
     if str(path) in ("", "."):
         raise OutputError(f"{option} must name a folder or file, got {str(path)!r} (that "
@@ -48,15 +146,71 @@ def check_destination(path: Path, overwrite: bool, option: str = "--out") -> Pat
     full = Path(os.path.abspath(path))
     if full == Path(os.getcwd()) or full.parent == full:
         raise OutputError(f"{option} {path} is the current folder or a root; name a new one")
-    empty_dir = full.is_dir() and not full.is_symlink() and not any(full.iterdir())
-    if full.exists() and not empty_dir and not overwrite:
-        raise OutputError(f"{option} {path} exists; pass --overwrite to replace it (nothing "
-                          f"was written)")
+    if full.exists() or full.is_symlink():
+        empty_dir = full.is_dir() and not full.is_symlink() and not any(full.iterdir())
+        if not empty_dir and not overwrite:
+            raise OutputError(f"{option} {path} exists; pass --overwrite to replace it "
+                              f"(nothing was written)")
+        why = None if empty_dir else overwrite_refusal(full)
+        if why is not None:
+            raise OutputError(f"{option} {path} {why}; --overwrite replaces only an mrpquad "
+                              f"output or an empty folder (nothing was written)")
+    _check_writable(full, option, path)
     return full
 
 
+def _check_writable(full: Path, option: str, path: Path) -> None:
+    """Refuse a destination whose nearest existing ancestor is not a writable folder."""
+    p = full.parent
+    while not p.exists() and not p.is_symlink():
+        p = p.parent
+    if not p.is_dir():
+        raise OutputError(f"{option} {path}: {p} is not a folder, so nothing can be written "
+                          f"there")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {path}: the folder {p} is not writable")
+    try:  # /proc, read-only mounts: os.access may still say yes
+        fd, probe = tempfile.mkstemp(prefix=".mrpquad-probe-", dir=p)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"{option} {path}: cannot write in {p} "
+                          f"({exc.strerror or exc})") from None
+
+
+def write_manifest(folder: Path, command: str | None = None) -> Path:
+    """Write :data:`MANIFEST_NAME` into ``folder``, listing every file it holds.
+
+    Parameters
+    ----------
+    folder : Path
+        A finished output folder (usually the staging copy, just before it is moved).
+    command : str, optional
+        The mrpquad command that wrote it (``"simulate"``), recorded in the manifest.
+
+    Returns
+    -------
+    Path
+        The manifest written.
+    """
+    from .. import __version__
+
+    now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    data = {"tool": "mrpquad", "version": __version__, "command": command,
+            "created": now.replace("+00:00", "Z"), "files": _folder_files(folder)}
+    path = folder / MANIFEST_NAME
+    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
 def distinct_paths(**paths: Path | None) -> None:
-    """Refuse two options that name the same file (e.g. an SSP over an input FMU)."""
+    """Refuse two options that name the same file (e.g. an SSP over an input FMU).
+
+    Parameters
+    ----------
+    **paths : Path or None
+        Option name -> path.
+    """
     seen: dict[Path, str] = {}
     for name, p in paths.items():
         if p is None:
@@ -119,16 +273,31 @@ def _swap_into_place(staged: Path, dest: Path) -> None:
 
 
 @contextlib.contextmanager
-def staged_folder(dest: Path) -> Iterator[Path]:
+def staged_folder(dest: Path, command: str | None = None) -> Iterator[Path]:
     """A fresh staging folder next to ``dest``, moved to ``dest`` when the block succeeds.
 
     Call :func:`check_destination` first (before the long work) so a refusal costs nothing.
-    On failure the staging folder and any parent folders this call created are removed.
+    The manifest (:func:`write_manifest`) is added when the block succeeds. On failure the
+    staging folder and any parent folders this call created are removed.
+
+    Parameters
+    ----------
+    dest : Path
+        The final folder.
+    command : str, optional
+        The command that writes it, recorded in the manifest.
+
+    Yields
+    ------
+    Path
+        The staging folder to write into.
     """
     created = _missing_parents(dest)
     tmp = _staging_dir(dest)
     try:
         yield tmp
+        raise_if_interrupted()  # a Ctrl-C that some library swallowed: keep nothing
+        write_manifest(tmp, command)
         _swap_into_place(tmp, dest)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -139,11 +308,23 @@ def staged_folder(dest: Path) -> Iterator[Path]:
 @contextlib.contextmanager
 def staged_file(dest: Path) -> Iterator[Path]:
     """A staging folder; the block writes ``<folder>/<dest.name>``, which then replaces
-    ``dest`` atomically (``os.replace``)."""
+    ``dest`` atomically (``os.replace``).
+
+    Parameters
+    ----------
+    dest : Path
+        The final file.
+
+    Yields
+    ------
+    Path
+        The staging folder; write ``<folder>/<dest.name>`` into it.
+    """
     created = _missing_parents(dest)
     tmp = _staging_dir(dest)
     try:
         yield tmp
+        raise_if_interrupted()
         _swap_into_place(tmp / dest.name, dest)
     except BaseException:
         _remove_if_empty(created)

@@ -1,5 +1,9 @@
 """The ``mrpquad`` argument parser: every command and option, in one place.
 
+Options are matched by their exact names only (no prefix abbreviations: ``--over`` is not
+``--overwrite``); the global options ``-q/--quiet`` and ``--version`` are accepted before or
+after the command; a usage error is one line on stderr (exit 2).
+
 Each command's ``func`` default runs ``run(args)`` of its handler module (:mod:`.simulate`,
 :mod:`.linearize`, :mod:`.fmu`, :mod:`.cosim`), which is imported only then; building the
 parser imports nothing heavier than the co-simulation constants (:mod:`mrpquad_ctrl.cosim.names`).
@@ -14,12 +18,20 @@ from pathlib import Path
 
 from .. import __version__
 from ..cosim.names import COSIM_ORDERS, DEFAULT_SUBSTEPS
+from ..tune_grids import GRIDS, grid_size
 
-__all__ = ["SCENARIO_NAMES", "build_parser"]
+__all__ = ["MRPQuadArgumentParser", "build_parser"]
 
-#: Names listed by ``--scenario`` help (the registry is :data:`mrpquad_ctrl.scenarios.SCENARIOS`,
-#: not imported here: it pulls in the simulators; a test checks the two agree).
-SCENARIO_NAMES = ("paper", "hover", "figure8")
+#: ``--scenario`` help of every command: the one library (mrpquad_ctrl/scenario_library.toml,
+#: not read here: resolving names pulls in the simulators; an unknown name is answered with
+#: the library's names).
+_SCENARIO_HELP = "scenario of the library (mrpquad simulate --list or mrpquad compare --list)"
+#: ``linearize --controller`` choices (:data:`mrpquad_ctrl.analysis.trim.LINEARIZABLE_CONTROLLERS`,
+#: not imported here; a test checks the two agree).
+LINEARIZE_CONTROLLERS = ("mrp_hybrid", "lee_se3")
+#: Default margin floors of ``linearize`` (:mod:`mrpquad_ctrl.analysis.verdict`; a test checks
+#: they agree): balanced disk margin (dB, deg), delay margin (samples).
+MARGIN_DEFAULTS = {"min_disk_gm_db": 6.0, "min_disk_pm_deg": 35.0, "min_delay_samples": 2.0}
 
 
 def _handler(module: str, function: str = "run") -> Callable[[argparse.Namespace], int]:
@@ -31,15 +43,104 @@ def _handler(module: str, function: str = "run") -> Callable[[argparse.Namespace
     return run
 
 
+class MRPQuadArgumentParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` without prefix abbreviations whose usage errors are one line.
+
+    Sub-parsers (``add_subparsers().add_parser``) are of this class too, so every command
+    refuses abbreviated options and reports a usage error as
+    ``mrpquad COMMAND: error: ... (see mrpquad COMMAND --help)`` with exit status 2.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As :class:`argparse.ArgumentParser` (``allow_abbrev`` defaults to False).
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        """Print a one-line usage error on stderr and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's description of the error.
+        """
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _add_global_options(p: argparse.ArgumentParser, top: bool = False) -> None:
+    """``--version`` and ``-q/--quiet``, on the top-level parser and on every command (the
+    command's copy does not reset a ``-q`` given before the command)."""
+    p.add_argument("--version", action="version", version=f"mrpquad {__version__}")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   default=False if top else argparse.SUPPRESS,
+                   help="no progress bars or notes on standard error (they are shown "
+                        "only on a terminal anyway)")
+
+
+def out_path(text: str) -> Path:
+    """``type=`` of an output path option: a :class:`~pathlib.Path`, never empty.
+
+    Parameters
+    ----------
+    text : str
+        The command-line value.
+
+    Returns
+    -------
+    Path
+        ``Path(text)``.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is empty (``Path('')`` would be the current folder).
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"got {text!r}, an empty path (that would write into the current folder); name "
+            f"a folder or file")
+    return Path(text)
+
+
+def in_path(text: str) -> Path:
+    """``type=`` of an input file option: a :class:`~pathlib.Path`, never empty.
+
+    Parameters
+    ----------
+    text : str
+        The command-line value.
+
+    Returns
+    -------
+    Path
+        ``Path(text)``.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is empty.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"got {text!r}, an empty path; name a file")
+    return Path(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The ``mrpquad`` argument parser (one sub-parser per command)."""
-    parser = argparse.ArgumentParser(
+    """The ``mrpquad`` argument parser (one sub-parser per command).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A :class:`MRPQuadArgumentParser`: exact option names only, one-line usage errors.
+    """
+    parser = MRPQuadArgumentParser(
         prog="mrpquad",
         description="MRP-based hybrid backstepping quadrotor controller (mrpquad).")
-    parser.add_argument("--version", action="version", version=f"mrpquad {__version__}")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no progress bars or notes on standard error (they are shown "
-                             "only on a terminal anyway)")
+    _add_global_options(parser, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_simulate(sub)
     _add_linearize(sub)
@@ -49,6 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_libcosim_run(sub)
     _add_compare(sub)
     _add_sweep(sub)
+    _add_identify(sub)
+    for cmd in sub.choices.values():
+        _add_global_options(cmd)
     return parser
 
 
@@ -63,9 +167,13 @@ def _add_simulate(sub) -> None:
         description="Simulate a scenario with the continuous hybrid simulator and the "
                     "sampled-data one; write fig1-3.png, metrics.json and trajectory.csv.")
     sim.add_argument("--scenario", default="paper",
-                     help=f"scenario name ({', '.join(SCENARIO_NAMES)}; default: paper)")
-    sim.add_argument("--out", required=True, type=Path, metavar="DIR",
-                     help="output folder (created; written as a whole when the run ends)")
+                     help=f"{_SCENARIO_HELP}; default: paper")
+    sim.add_argument("--list", action="store_true",
+                     help="list the scenario library (the names compare and sweep take) and "
+                          "exit")
+    sim.add_argument("--out", type=out_path, metavar="DIR",
+                     help="output folder (required; created; written as a whole when the "
+                          "run ends)")
     _add_overwrite(sim)
     sim.add_argument("--t-final", type=float, default=None, metavar="S",
                      help="horizon in s (default: the scenario's, 60 s for paper)")
@@ -73,15 +181,16 @@ def _add_simulate(sub) -> None:
                      help="sample period of the sampled-data run in s (default: 0.01)")
     sim.add_argument("--no-continuous", action="store_true",
                      help="skip the continuous hybrid run (sampled-data only)")
-    sim.add_argument("--plant", choices=("ideal", "realistic"), default="ideal",
-                     help="plant: the rigid body of eq (6) with ideal actuators (default), or "
+    sim.add_argument("--plant", choices=("ideal", "realistic"), default=None,
+                     help="plant: the rigid body of eq (6) with ideal actuators, or "
                           "the realistic plant of the vehicle (rotor lag and limits, mixer, "
-                          "drag; sampled-data run only)")
+                          "drag; sampled-data run only); default: the scenario's (ideal "
+                          "unless the library gives a realistic plant)")
     sim.add_argument("--vehicle", default=None, metavar="NAME",
                      help="vehicle preset (paper, ardrone2, crazyflie, hummingbird) or .toml "
                           "file: the controller's m, J and the plant (default: the "
-                          "scenario's own, paper, with --plant ideal; ardrone2 with --plant "
-                          "realistic)")
+                          "scenario's vehicle for a realistic_<vehicle> scenario, else paper "
+                          "with --plant ideal and ardrone2 with --plant realistic)")
     sim.add_argument("--gains", choices=("paper", "vehicle"), default=None,
                      help="controller gains with the vehicle's m, J: the paper's, or the "
                           "vehicle preset's recommended ones (default: vehicle)")
@@ -101,8 +210,13 @@ def _add_linearize(sub) -> None:
         "linearize", help="trim at hover, linearize, stability margins report",
         description="Trim the closed loop (controller + plant + hover reference) with "
                     "ct.find_operating_point, linearize it, break every loop at the plant "
-                    "input and output and write report.md, report.json and figures.")
-    p.add_argument("--out", type=Path, default=Path("linearize_out"), metavar="DIR",
+                    "input and output, judge every loop and the multi-loop disk margins "
+                    "against the margin floors (sampled loop: ZOH, rotor lag with --vehicle, "
+                    "optional computation delay) and write report.md, report.json and "
+                    "figures. Exit 0 done (a warning line per loop below the floors), 1 a "
+                    "closed loop is unstable or, with --require-margins, a margin is below "
+                    "its floor, 2 bad input.")
+    p.add_argument("--out", type=out_path, default=Path("linearize_out"), metavar="DIR",
                    help="output folder (default: linearize_out)")
     p.add_argument("--position", type=float, nargs=3, default=(0.0, 0.0, 1.0),
                    metavar=("X", "Y", "Z"), help="hover point in m (default: 0 0 1)")
@@ -114,8 +228,10 @@ def _add_linearize(sub) -> None:
                    help="controller sampling period of the sampled-data loop (default: 0.01)")
     p.add_argument("--continuous-only", "--no-sampled", dest="no_sampled",
                    action="store_true", help="skip the sampled-data (ZOH) analysis")
-    p.add_argument("--computation-delay", action="store_true",
-                   help="add a one-sample computational delay to the sampled loop")
+    p.add_argument("--computation-delay", "--compute-delay", dest="computation_delay",
+                   action="store_true",
+                   help="add a one-sample computation delay (z^-1 at every plant input) to the "
+                        "sampled loop")
     p.add_argument("--plant-mass-ratio", type=float, default=1.0, metavar="R",
                    help="plant mass / controller mass (default: 1)")
     p.add_argument("--plant-inertia-ratio", type=float, default=1.0, metavar="R",
@@ -131,9 +247,35 @@ def _add_linearize(sub) -> None:
                    help="actuator-aware analysis: the vehicle's realistic plant (rotor lag, "
                         "mixer) in the loop, the controller with its m and J (a preset name "
                         "or a vehicle TOML file; default: the paper's rigid body)")
-    p.add_argument("--gains", choices=("vehicle", "paper"), default="vehicle",
+    p.add_argument("--gains", choices=("vehicle", "paper"), default=None,
                    help="with --vehicle: the preset's recommended gains (default) or the "
-                        "paper's")
+                        "paper's (mrp_hybrid only; refused without --vehicle; lee_se3 "
+                        "always uses its default gains "
+                        "scaled to the vehicle's m and J)")
+    p.add_argument("--controller", choices=LINEARIZE_CONTROLLERS, default="mrp_hybrid",
+                   help="controller in the loop: the MRP hybrid law (default) or the "
+                        "geometric SE(3) baseline lee_se3, to compare margins on the same "
+                        "plant")
+    d = MARGIN_DEFAULTS
+    p.add_argument("--min-disk-gm-db", type=float, default=d["min_disk_gm_db"], metavar="DB",
+                   help="floor of the balanced disk gain margin of every loop and of the "
+                        f"multi-loop margins, in dB (default: {d['min_disk_gm_db']:g})")
+    p.add_argument("--min-disk-pm-deg", type=float, default=d["min_disk_pm_deg"],
+                   metavar="DEG",
+                   help="floor of the balanced disk phase margin, in deg (default: "
+                        f"{d['min_disk_pm_deg']:g}; 6 dB is the same disk as 36.9 deg)")
+    p.add_argument("--min-delay-samples", type=float, default=d["min_delay_samples"],
+                   metavar="N",
+                   help="floor of every loop's delay margin, in samples of --dt (default: "
+                        f"{d['min_delay_samples']:g})")
+    p.add_argument("--min-output-disk-gm-db", type=float, default=None, metavar="DB",
+                   help="disk gain margin floor at the plant output only (default: "
+                        "--min-disk-gm-db)")
+    p.add_argument("--min-output-disk-pm-deg", type=float, default=None, metavar="DEG",
+                   help="disk phase margin floor at the plant output only (default: "
+                        "--min-disk-pm-deg)")
+    p.add_argument("--require-margins", action="store_true",
+                   help="exit 1 when any margin is below its floor (default: warn only)")
     _add_overwrite(p)
     p.set_defaults(func=_handler("linearize"))
 
@@ -141,17 +283,20 @@ def _add_linearize(sub) -> None:
 def _add_tune(sub) -> None:
     p = sub.add_parser(
         "tune", help="derive gains for a vehicle (tuning rule + bounded search)",
-        description="Start from the tuning rule's gains for the vehicle, search a small grid "
-                    "of k_p, k_v, k_theta against margin (actuator-aware sampled "
+        description="Start from the tuning rule's gains for the vehicle, search a grid of "
+                    "multipliers on k_p, k_v, the attitude stiffness (k_q with k_b) and "
+                    "k_omega, and of k_theta values, against margin (actuator-aware sampled "
                     "linearization), rotor-limit and tracking criteria; write report.md, "
                     "report.json and figures. Exit 0 if a candidate meets every criterion.")
     p.add_argument("--vehicle", required=True, metavar="NAME|FILE.toml",
                    help="vehicle preset name or TOML file")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument("--out", required=True, type=out_path, metavar="DIR", help="output folder")
     p.add_argument("--dt", type=float, default=0.01, metavar="S",
                    help="controller sample period in s (default: 0.01)")
     p.add_argument("--grid", choices=("small", "full"), default="full",
-                   help="search grid (small: 8 candidates, full: 27; default: full)")
+                   help="search grid (" + ", ".join(
+                       f"{g}: {grid_size(g)} candidates" for g in GRIDS)
+                   + ", the rule's own gains included; default: full)")
     p.add_argument("--no-figures", action="store_true", help="write report.md/json only")
     _add_overwrite(p)
     p.set_defaults(func=_handler("tune"))
@@ -168,7 +313,7 @@ def _add_fmu(sub) -> None:
                                    "fmpy.validation.validate_fmu. The FMU runs the law of "
                                    "the installed mrpquad package (the host's Python must "
                                    "import mrpquad_ctrl and numpy).")
-    b.add_argument("--out", type=Path, default=Path("."), metavar="PATH",
+    b.add_argument("--out", type=out_path, default=Path("."), metavar="PATH",
                    help="output folder, or a file name ending in .fmu (default: .)")
     b.add_argument("--native", action="store_true",
                    help="build the native C controller FMU (C generated from the law; the "
@@ -179,7 +324,8 @@ def _add_fmu(sub) -> None:
     b.add_argument("--plant", action="store_true",
                    help="also build the C plant FMU QuadrotorPlant.fmu next to it "
                         "(needs a C compiler)")
-    _add_overwrite(b, "an existing FMU file")
+    _add_overwrite(b, "an existing FMU file that mrpquad built")
+    _add_global_options(b)
     fmu.set_defaults(func=_handler("fmu"))
 
 
@@ -189,12 +335,12 @@ def _add_cosim(sub) -> None:
         description="Co-simulate MRPQuadController.fmu with a plant FMU at a fixed "
                     "communication step; write trajectory.csv, fig1-3.png, metrics.json "
                     "(the files of 'mrpquad simulate').")
-    p.add_argument("--controller", required=True, type=Path, metavar="C.fmu",
+    p.add_argument("--controller", required=True, type=in_path, metavar="C.fmu",
                    help="controller FMU (mrpquad fmu build)")
-    p.add_argument("--plant", required=True, type=Path, metavar="P.fmu",
+    p.add_argument("--plant", required=True, type=in_path, metavar="P.fmu",
                    help="plant FMU (variables p, v, q, w, T, tau, p0, v0, q0, w0)")
-    p.add_argument("--scenario", default="paper", help="scenario name (default: paper)")
-    p.add_argument("--out", type=Path, default=Path("cosim_out"), metavar="DIR",
+    p.add_argument("--scenario", default="paper", help=f"{_SCENARIO_HELP}; default: paper")
+    p.add_argument("--out", type=out_path, default=Path("cosim_out"), metavar="DIR",
                    help="output folder (default: cosim_out)")
     p.add_argument("--t-final", type=float, default=None, metavar="S",
                    help="horizon in s (default: the scenario's)")
@@ -212,7 +358,7 @@ def _add_cosim(sub) -> None:
     p.add_argument("--host", choices=("fmpy", "libcosim"), default="fmpy",
                    help="FMI host: this package's fmpy master (default) or OSP libcosim "
                         "running the SSP package (in a child process)")
-    p.add_argument("--ssp", type=Path, default=None, metavar="FILE.ssp",
+    p.add_argument("--ssp", type=out_path, default=None, metavar="FILE.ssp",
                    help="also write the SSP 1.0 package of the loop here (with --host "
                         "libcosim: the package that is run)")
     _add_overwrite(p, "an existing output folder or SSP file")
@@ -238,10 +384,10 @@ _DEFAULT_CONTROLLERS = "mrp_hybrid,mrp_memoryless,mrp_noswitch"
 
 def _add_campaign_options(p, runs: bool) -> None:
     p.add_argument("--scenario", default="global",
-                   help="library scenario (mrpquad compare --list; default: global)")
+                   help=f"{_SCENARIO_HELP}; default: global")
     p.add_argument("--controllers", default=_DEFAULT_CONTROLLERS, metavar="A,B,...",
                    help=f"comma-separated controller names (default: {_DEFAULT_CONTROLLERS})")
-    p.add_argument("--out", type=Path, metavar="DIR",
+    p.add_argument("--out", type=out_path, metavar="DIR",
                    help="output folder: runs.csv, runs.parquet, summary.json, figures")
     _add_overwrite(p)
     if runs:
@@ -282,6 +428,41 @@ def _add_sweep(sub) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask.distributed scheduler address (e.g. tcp://host:8786); default: "
                         "this machine's cores")
-    p.add_argument("--chunk", type=int, default=250, metavar="N",
-                   help="runs per task (default 250; results do not depend on it)")
+    p.add_argument("--chunk", type=int, default=None, metavar="N",
+                   help="runs per task (default 250; continuous: about four tasks per worker, "
+                        "at most 25 runs each; results do not depend on it)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of a local --simulator continuous sweep (default: "
+                        "one per core; results do not depend on it)")
     p.set_defaults(func=_handler("sweep"))
+
+
+def _add_identify(sub) -> None:
+    p = sub.add_parser(
+        "identify", help="identify rotor drag and thrust coefficients from a flight log",
+        description="Estimate k_eta, k_d, k_z (and c_D, k_h when the flight excites them) "
+                    "from a flight log by least squares (mrpquad_ctrl.identify); write "
+                    "vehicle.toml (the base preset with the identified values), report.md, "
+                    "report.json and confidence.png.")
+    p.add_argument("log", type=in_path, metavar="LOG",
+                   help="flight log, .csv or .parquet (columns: docs/guide/identify.md)")
+    p.add_argument("--base", required=True, metavar="NAME|FILE.toml",
+                   help="base vehicle preset: mass, rotor geometry, tau_m, and every other "
+                        "value of the written vehicle file")
+    p.add_argument("--out", required=True, type=out_path, metavar="DIR", help="output folder")
+    _add_overwrite(p)
+    p.add_argument("--window", type=float, default=0.15, metavar="S",
+                   help="Savitzky-Golay differentiation window in s (default: 0.15; "
+                        "longer for noisy logs)")
+    p.add_argument("--hold", default=None, metavar="A,B,...",
+                   help="coefficients kept at the base value (k_eta, k_d, k_z, c_Dx, c_Dy, "
+                        "c_Dz, k_h; c_D for all three)")
+    p.add_argument("--fit", default=None, metavar="A,B,...",
+                   help="optional coefficients (c_D..., k_h) fitted even below their "
+                        "excitation threshold")
+    p.add_argument("--t-start", type=float, default=None, metavar="S",
+                   help="use the log from this time on (s; e.g. after take-off)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="use the log up to this time (s; e.g. before landing)")
+    p.add_argument("--no-figures", action="store_true", help="skip confidence.png")
+    p.set_defaults(func=_handler("identify"))

@@ -15,13 +15,13 @@ from ..iosys import closed_loop_iosys
 from ..metrics import rotor_metrics, tracking_metrics
 from ..plots import fig1_path, fig2_errors, fig3_saturation, fig4_rotor_speeds
 from ..progress import compile_note, progress_bar, wants_progress
-from ..scenarios import PlantChoice, get_scenario
+from ..scenarios import PlantChoice, Scenario, get_scenario
 from ..signals import STATE_SLICE
 from ..simulate import simulate_hybrid, simulate_sampled
 from .checks import check_step, finite_number
 from .output import check_destination, staged_folder
 
-__all__ = ["format_table", "run"]
+__all__ = ["MAX_SATURATION_SHARE", "format_table", "rotor_failure", "run"]
 
 
 #: Units shown next to the metric names in the printed table.
@@ -41,7 +41,17 @@ def _fmt(v) -> str:
 
 
 def format_table(blocks: dict[str, dict | None]) -> str:
-    """Plain-text table, one column per block (``None`` blocks show "-")."""
+    """Plain-text table, one column per block (``None`` blocks show "-").
+
+    Parameters
+    ----------
+    blocks : dict
+        Column name -> metrics dictionary (or None).
+
+    Returns
+    -------
+    str
+    """
     names = list(blocks)
     keys: list[str] = []
     for b in blocks.values():
@@ -83,17 +93,35 @@ CONTINUOUS_SKIPPED = ("skipped: the continuous hybrid simulator integrates the 1
                       "through the mixer, sampled sensor noise) runs sampled-data only")
 
 
-def _plant_choice(args: argparse.Namespace) -> tuple[PlantChoice, tuple[str, ...]]:
-    """The plant of ``--plant/--vehicle/--noise/--seed`` and the gain sets to fly."""
+#: Why gains with controller states have no continuous run.
+INTEGRAL_SKIPPED = ("skipped: the gains have controller states (integral action k_i > 0 or "
+                    "rotor-lag compensation tau_c > 0), which the sampled-data run carries; "
+                    "the continuous hybrid simulator integrates the plant's states only")
+
+
+def _plant_choice(args: argparse.Namespace, sc: Scenario
+                  ) -> tuple[PlantChoice, tuple[str, ...]]:
+    """The plant of ``--plant/--vehicle/--noise/--seed`` (defaults: the scenario's plant) and
+    the gain sets to fly."""
     if args.seed is not None and not args.noise:
         raise CLIError("--seed needs --noise (the seed is the sensor noise's)")
     if args.compare_gains and args.gains is not None:
         raise CLIError("--compare-gains runs both gain sets; drop --gains")
-    vehicle = args.vehicle or ("ardrone2" if args.plant == "realistic" else "paper")
+    kind = args.plant or ("realistic" if sc.vehicle is not None else "ideal")
+    if (args.vehicle is None and sc.vehicle is None and kind == "ideal"
+            and (args.gains or args.compare_gains)):
+        flag = "--compare-gains" if args.compare_gains else f"--gains {args.gains}"
+        raise CLIError(f"{flag} picks a vehicle preset's gains; it has no effect on the "
+                       f"ideal plant without --vehicle (the paper vehicle flies the paper's "
+                       f"gains)")
+    if args.no_continuous and (kind == "realistic" or args.compare_gains):
+        why = ("--plant realistic" if kind == "realistic" else "--compare-gains")
+        raise CLIError(f"--no-continuous has no effect with {why}: it runs sampled-data only")
+    vehicle = args.vehicle or sc.vehicle or ("ardrone2" if kind == "realistic" else "paper")
     seed = (0 if args.seed is None else args.seed) if args.noise else None
     if seed is not None and seed < 0:
         raise CLIError(f"--seed must be an integer >= 0, got {seed}")
-    choice = PlantChoice(args.plant, vehicle, noise=args.noise, seed=seed)
+    choice = PlantChoice(kind, vehicle, noise=args.noise, seed=seed)
     gains = ("vehicle", "paper") if args.compare_gains else (args.gains or "vehicle",)
     return choice, gains
 
@@ -111,8 +139,10 @@ def _runs(name: str, choice: PlantChoice, gains: str, t_final: float, dt: float,
     if continuous:
         with progress_bar(t_final, f"continuous hybrid run{what}", enabled=show) as upd:
             res_c = simulate_hybrid(cl, x0, t_final, progress=upd)
+    noise = {} if sc.noise_std is None or choice.kind != "ideal" else {
+        "noise_std": sc.noise_std, "noise_key": sc.noise_key}  # the library's sensor noise
     with progress_bar(t_final, f"sampled-data run{what}", enabled=show) as upd:
-        res_s = simulate_sampled(cl, x0, t_final, dt=dt, progress=upd)
+        res_s = simulate_sampled(cl, x0, t_final, dt=dt, progress=upd, **noise)
     return sc, res_c, res_s
 
 
@@ -134,14 +164,26 @@ def _termination(res) -> dict | None:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``mrpquad simulate`` (see :mod:`mrpquad_ctrl.cli`).
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
     Returns
     -------
     int
         0 every run reached ``t_final``; 1 a run diverged or hit the jump cap (its files are
         written, the console says when and why) or the output could not be written.
     """
+    if args.list:
+        from .compare import format_library
+
+        print(format_library())
+        return 0
     sc0 = get_scenario(args.scenario)  # an unknown name is reported before anything else
-    choice, gain_sets = _plant_choice(args)
+    if args.out is None:
+        raise CLIError("--out DIR is required (or --list to list the scenarios)")
+    choice, gain_sets = _plant_choice(args, sc0)
     t_final = (sc0.t_final if args.t_final is None
                else finite_number("--t-final", args.t_final, positive=True))
     dt = finite_number("--dt", args.dt, positive=True)
@@ -154,6 +196,11 @@ def run(args: argparse.Namespace) -> int:
         continuous_note = "skipped: --compare-gains compares sampled-data runs"
     elif args.no_continuous:
         continuous_note = "skipped: --no-continuous"
+    elif sc0.noise_std is not None:
+        continuous_note = ("skipped: the scenario's measurement noise is sampled (the "
+                           "continuous hybrid simulator measures exactly)")
+    elif any(choice.controller_params(g).has_integral for g in gain_sets):
+        continuous_note = INTEGRAL_SKIPPED
     else:
         continuous_note = "run"
     show = wants_progress(args.quiet)
@@ -184,6 +231,8 @@ def run(args: argparse.Namespace) -> int:
             },
             "t_final": float(t_final),
             "dt": float(dt),
+            "measurement_noise_std": (None if sc.noise_std is None or choice.kind != "ideal"
+                                      else sc.noise_std.tolist()),
         },
         "plant": {**choice.to_dict(), "gains": "compare" if compare else gain_sets[0],
                   "continuous_run": continuous_note},
@@ -197,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
     main_res = res_c if res_c is not None else res_s
     files = ["fig1.png", "fig2.png", "fig3.png", "metrics.json", "trajectory.csv"]
     try:
-        with staged_folder(out) as tmp:
+        with staged_folder(out, "simulate") as tmp:
             if compare:
                 labels = ("sampled, vehicle gains", "sampled, paper gains")
                 fig1_path(res_s, tmp / "fig1.png", res_second=res_p, labels=labels)
@@ -226,11 +275,45 @@ def run(args: argparse.Namespace) -> int:
     print(f"scenario {sc.name}: {sc.description}; t_final = {t_final:g} s, dt = {dt:g} s")
     noise = f", sensor noise seed {choice.seed}" if choice.noise else ""
     print(f"plant {choice.kind} ({choice.vehicle}{noise}); gains "
-          f"{' vs '.join(gain_sets)}; continuous hybrid run {continuous_note}")
+          f"{' vs '.join(gain_sets)}; continuous hybrid run: {continuous_note}")
     print(format_table(columns))
     print(f"wrote {' '.join(files)} to {args.out}")
     failed = [(k, r) for k, r in runs.items() if r is not None and not r.completed]
     for k, r in failed:
         print(f"mrpquad simulate: the {k.replace('_', ' ')} run ended early "
               f"({r.termination}): {r.message}", file=sys.stderr)
-    return 1 if failed else 0
+    rotor_failures = [] if rotor_params is None else [
+        (name, why) for name, m in columns.items() if m is not None
+        for why in [rotor_failure(m)] if why is not None]
+    for name, why in rotor_failures:
+        print(f"mrpquad simulate: the {name} run failed: {why}", file=sys.stderr)
+    return 1 if failed or rotor_failures else 0
+
+
+#: A realistic run whose rotor commands are clipped in more than this share of the samples
+#: is a failure (the controller is not in control of the vehicle).
+MAX_SATURATION_SHARE = 0.5
+
+
+def rotor_failure(metrics: dict) -> str | None:
+    """Why a realistic run's rotor usage makes it a failure, or ``None``.
+
+    Parameters
+    ----------
+    metrics : dict
+        A run's metrics with :func:`~mrpquad_ctrl.metrics.rotor_metrics`' keys.
+
+    Returns
+    -------
+    str or None
+        The reason: the rotors saturated in more than :data:`MAX_SATURATION_SHARE` of the
+        samples, or the largest rotor speed exceeds the limit.
+    """
+    share = metrics.get("rotor_saturation_share")
+    top, limit = metrics.get("max_rotor_speed"), metrics.get("rotor_speed_max")
+    if share is not None and share > MAX_SATURATION_SHARE:
+        return (f"the rotors were saturated in {100 * share:.1f} % of the samples (more than "
+                f"{100 * MAX_SATURATION_SHARE:g} %): the vehicle cannot follow this reference")
+    if top is not None and limit is not None and top > limit * (1.0 + 1e-9):
+        return (f"the largest rotor speed {top:.6g} rad/s exceeds the limit {limit:.6g} rad/s")
+    return None

@@ -31,7 +31,7 @@ def _markdown(d: dict, figures: list[str]) -> str:
     v, ch = d["vehicle"], d["chosen"]
     md = [(f"# Gain tuning for {v['name']} ({v['source']}, tau_m = {v['tau_m']:g} s, "
           f"dt = {d['dt']:g} s)"), "",
-          "Start: the tuning rule (`mrpquad_ctrl.tuning_rule.recommended_params`): "
+          "Start: the tuning rule (`ControllerParams.recommended`): "
           + ", ".join(f"{k} = {x:.4g}" for k, x in d["rule_gains"].items()) + ".", "",
           "## Criteria (checked in this order)", ""]
     md += [f"* **{k}**: {t}" for k, t in d["criteria"].items()] + [""]
@@ -108,6 +108,11 @@ def _figures(res: TuneResult, out: Path) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``mrpquad tune``.
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
     Returns
     -------
     int
@@ -129,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     d = res.to_dict()
     d["grid"] = {"name": args.grid, **GRIDS[args.grid]}
     try:
-        with staged_folder(out) as tmp:
+        with staged_folder(out, "tune") as tmp:
             figs = [] if args.no_figures else _figures(res, tmp)
             (tmp / "report.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n",
                                              encoding="utf-8")

@@ -64,6 +64,17 @@ class Slave:
 
     The FMU is extracted to a temporary folder that :meth:`close` removes.
 
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    instance_name : str
+        FMI instance name.
+    log : list
+        Receives the FMU's log messages.
+    logging_on : bool
+        Ask the FMU for debug logging.
+
     Attributes
     ----------
     fmu : fmpy.fmi2.FMU2Slave
@@ -143,14 +154,30 @@ class Slave:
         return fn
 
     def vrs(self, names) -> ctypes.Array:
-        """ctypes array of the value references of ``names`` (all must exist)."""
+        """ctypes array of the value references of ``names`` (all must exist).
+
+        Parameters
+        ----------
+        names : sequence of str
+            Variable names.
+
+        Returns
+        -------
+        ctypes.Array
+        """
         missing = [n for n in names if n not in self.vars]
         if missing:
             raise CosimError(f"{self.path.name} has no variable(s) {missing}")
         return (ctypes.c_uint * len(names))(*[self.vars[n].valueReference for n in names])
 
     def set_values(self, values: dict) -> None:
-        """Set variables by name with the setter of their type."""
+        """Set variables by name with the setter of their type.
+
+        Parameters
+        ----------
+        values : dict
+            Variable name -> value.
+        """
         for name, value in values.items():
             var = self.vars.get(name)
             if var is None:
@@ -166,7 +193,12 @@ class Slave:
                 self.fmu.setString(vr, [str(value)])
 
     def messages(self) -> str:
-        """This instance's logged messages with a status other than ok, joined."""
+        """This instance's logged messages with a status other than ok, joined.
+
+        Returns
+        -------
+        str
+        """
         return "; ".join(f"[{s}] {m}" for i, s, c, m in self._log if i == self.name
                          and s != "ok") or "(no log message)"
 

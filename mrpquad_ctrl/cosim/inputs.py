@@ -65,6 +65,31 @@ def internal_reference(trajectory: Trajectory) -> dict[str, float | int]:
 
 
 def resolve_inputs(scenario, trajectory, params, x0, t_final):
+    """The co-simulation's inputs: each given value, else the scenario's.
+
+    Parameters
+    ----------
+    scenario : str or Scenario or None
+        A library scenario (name or resolved).
+    trajectory : Trajectory or None
+        The reference.
+    params : ControllerParams or None
+        The controller's parameters (default the scenario's, else the paper's).
+    x0 : array_like or None
+        Initial plant state.
+    t_final : float or None
+        Horizon (s).
+
+    Returns
+    -------
+    tuple
+        ``(trajectory, params, x0, t_final)``, validated.
+
+    Raises
+    ------
+    CosimInputError
+        A value neither given nor in the scenario.
+    """
     from ..scenarios import Scenario, get_scenario
 
     sc = None
@@ -86,6 +111,24 @@ def resolve_inputs(scenario, trajectory, params, x0, t_final):
 
 
 def step_count(t_final: float, dt: float) -> int:
+    """The number of communication steps ``round(t_final / dt)``, validated.
+
+    Parameters
+    ----------
+    t_final : float
+        Horizon (s).
+    dt : float
+        Communication step (s).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    CosimInputError
+        Non-positive or non-finite values, fewer than one step or more than the limit.
+    """
     if not (math.isfinite(dt) and dt > 0):
         raise CosimInputError(f"dt must be a finite number > 0, got {dt!r}")
     if not (math.isfinite(t_final) and t_final > 0):

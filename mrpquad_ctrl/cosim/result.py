@@ -58,7 +58,41 @@ class CosimResult(SimResult):
 
 def make_result(ts, X, U, I, UA, R, prm, termination, dt, order, reference, log,
             wall) -> CosimResult:
-    """Assemble a :class:`CosimResult` (law diagnostics and jump events recomputed here)."""
+    """Assemble a :class:`CosimResult` (law diagnostics and jump events recomputed here).
+
+    Parameters
+    ----------
+    ts : (N,) ndarray
+        Communication times (s).
+    X : (N, 13) ndarray
+        Plant states.
+    U : (N, 4) ndarray
+        The controller FMU's commands.
+    I : (N, 2) ndarray
+        Its integer outputs (MRP set, jump count).
+    UA : (N, 4) ndarray
+        The command the plant held.
+    R : (N, 25) ndarray
+        Reference samples.
+    prm : ControllerParams
+        The controller's parameters.
+    termination : str
+        How the run ended.
+    dt : float
+        Communication step (s).
+    order : str
+        Exchange order.
+    reference : str
+        Reference mode (external / internal).
+    log : list
+        The FMUs' log messages.
+    wall : float
+        Wall time of the stepping loop (s).
+
+    Returns
+    -------
+    CosimResult
+    """
     H = I[:, 0].astype(float)
     nj = I[:, 1].astype(int)
     if ts.size:

@@ -192,8 +192,11 @@ def hysteresis_study(deltas: Sequence[float] = DELTAS,
             cells, diverged = [], 0
             for seed in seeds:
                 choice = PlantChoice("realistic", vehicle, noise=True, seed=int(seed))
-                res = _run(choice, choice.controller_params(gains), float(delta),
-                           float(sigma), window)
+                # the study is about the MRP switching logic at the measured attitude: the
+                # rotor-lag compensation (D13) would move the attitude the law sees by
+                # tau_c w, i.e. where the set changes, so it is off here
+                res = _run(choice, choice.controller_params(gains).replace(tau_c=0.0),
+                           float(delta), float(sigma), window)
                 diverged += not res.completed
                 cells.append(chatter_metrics(res, window))
             t90 = [c["t_below_90deg"] for c in cells if c["t_below_90deg"] is not None]
@@ -213,7 +216,17 @@ def _delta_name(delta: float) -> str:
 
 
 def markdown_table(rows: Sequence[HysteresisRow]) -> str:
-    """The rows as a markdown table (units in the header)."""
+    """The rows as a markdown table (units in the header).
+
+    Parameters
+    ----------
+    rows : sequence of HysteresisRow
+        The study's rows.
+
+    Returns
+    -------
+    str
+    """
     head = ("| δ | attitude noise σ (deg) | switches (mean / max) | torque TV (N·m/s) | "
             "sign changes of dominant τ | t to < 90° (s) | runs still > 90° |")
     out = [head, "|---|---|---|---|---|---|---|"]
@@ -228,6 +241,11 @@ def markdown_table(rows: Sequence[HysteresisRow]) -> str:
 def draw_hysteresis(rows: Sequence[HysteresisRow]):
     """Figure: switches and torque total variation against the noise level, one line per
     delta (distinct colour and line style).
+
+    Parameters
+    ----------
+    rows : sequence of HysteresisRow
+        The study's rows.
 
     Returns
     -------
@@ -288,7 +306,17 @@ def write_report(rows: Sequence[HysteresisRow], out_dir, **setup) -> list[Path]:
 
 def main(out_dir="hysteresis_out") -> list[HysteresisRow]:
     """Run the study with its defaults, write the report into ``out_dir`` and print the table
-    (``python -m mrpquad_ctrl.studies.hysteresis [OUT_DIR]``)."""
+    (``python -m mrpquad_ctrl.studies.hysteresis [OUT_DIR]``).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output folder.
+
+    Returns
+    -------
+    list of HysteresisRow
+    """
     rows = hysteresis_study()
     write_report(rows, out_dir, vehicle="ardrone2 (realistic plant)", gains="vehicle",
                  start="at rest at (0, 0, 1) m, 180 deg roll", window_s=WINDOW,

@@ -4,13 +4,15 @@
 #define MRPQ_INTERFACE_H
 
 #define MRPQ_MODEL_NAME "MRPQuadController"
-#define MRPQ_GUID "{50ffaee0-0111-5599-70e2-aa088d970fbe}"
-#define MRPQ_N_VARS 72
+#define MRPQ_GUID "{46cb0ac8-2671-04be-878d-3ac6d20f6dd3}"
+#define MRPQ_N_VARS 83
 #define MRPQ_N_STATE 13
 #define MRPQ_N_REF 25
-#define MRPQ_N_LAW 74
+#define MRPQ_N_LAW 93
 #define MRPQ_N_Y 9
-#define MRPQ_N_P 21
+#define MRPQ_N_P 32
+#define MRPQ_N_Z 10 /* integral-action states (mrpquad_ctrl.law.Z_BLOCKS) */
+#define MRPQ_LAW_DZ 80 /* their rate in the law output */
 #define MRPQ_QUAT_TOL 1e-06 /* mrpquad_ctrl.law.QUAT_TOL */
 #define MRPQ_PAPER_MAX_ACCEL 0.813868428575047 /* PaperTrajectory().max_accel(), m/s2 */
 
@@ -110,6 +112,17 @@ enum MrpqVR {
     VR_hover_z = 69,
     VR_hover_yaw = 70,
     VR_mrp_set_start = 71,
+    VR_k_i = 72,
+    VR_M_i = 73,
+    VR_k_iw = 74,
+    VR_M_iw = 75,
+    VR_tau_c = 76,
+    VR_drag_lin0 = 77,
+    VR_drag_lin1 = 78,
+    VR_drag_lin2 = 79,
+    VR_drag_quad0 = 80,
+    VR_drag_quad1 = 81,
+    VR_drag_quad2 = 82,
 };
 
 enum MrpqKind { MRPQ_INPUT, MRPQ_OUTPUT, MRPQ_TUNABLE, MRPQ_FIXED };
@@ -194,21 +207,38 @@ static const MrpqVar MRPQ_VARS[MRPQ_N_VARS] = {
     {"hover_z", 0, MRPQ_FIXED, 1.0},
     {"hover_yaw", 0, MRPQ_FIXED, 0.0},
     {"mrp_set_start", 1, MRPQ_FIXED, 0.0},
+    {"k_i", 0, MRPQ_TUNABLE, 0.0},
+    {"M_i", 0, MRPQ_TUNABLE, 1.0},
+    {"k_iw", 0, MRPQ_TUNABLE, 0.0},
+    {"M_iw", 0, MRPQ_TUNABLE, 1.0},
+    {"tau_c", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_lin0", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_lin1", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_lin2", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_quad0", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_quad1", 0, MRPQ_TUNABLE, 0.0},
+    {"drag_quad2", 0, MRPQ_TUNABLE, 0.0},
 };
 
 /* value reference of each entry of ControllerParams.as_array() (-1: yaw_paper, 1 when yaw_rate is the paper's code) */
-static const int MRPQ_P_VR[MRPQ_N_P] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_Jxx, VR_Jxy, VR_Jxz, VR_Jxy, VR_Jyy, VR_Jyz, VR_Jxz, VR_Jyz, VR_Jzz, -1, VR_k_q};
+static const int MRPQ_P_VR[MRPQ_N_P] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_Jxx, VR_Jxy, VR_Jxz, VR_Jxy, VR_Jyy, VR_Jyz, VR_Jxz, VR_Jyz, VR_Jzz, -1, VR_k_q, VR_k_i, VR_M_i, VR_k_iw, VR_M_iw, VR_drag_lin0, VR_drag_lin1, VR_drag_lin2, VR_drag_quad0, VR_drag_quad1, VR_drag_quad2, VR_tau_c};
 /* parameters that must be finite and > 0 (ControllerParams' POSITIVE_FIELDS) */
-static const int MRPQ_POSITIVE_VR[] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_k_q};
+static const int MRPQ_POSITIVE_VR[] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_k_q, VR_M_i, VR_M_iw};
 #define MRPQ_N_POSITIVE ((int)(sizeof(MRPQ_POSITIVE_VR) / sizeof(MRPQ_POSITIVE_VR[0])))
+/* parameters that must be finite and >= 0 (NONNEGATIVE_FIELDS and the drag vectors) */
+static const int MRPQ_NONNEG_VR[] = {VR_k_i, VR_k_iw, VR_tau_c, VR_drag_lin0, VR_drag_lin1, VR_drag_lin2, VR_drag_quad0, VR_drag_quad1, VR_drag_quad2};
+#define MRPQ_N_NONNEG ((int)(sizeof(MRPQ_NONNEG_VR) / sizeof(MRPQ_NONNEG_VR[0])))
 #define MRPQ_P_YAW_PAPER 19
+#define MRPQ_P_TAU_C 31
+#define MRPQ_P_M 8
+#define MRPQ_P_G 9
 #define MRPQ_YAW_PAPER_CODE 2
 #define MRPQ_RULE_PAPER_CODE 1
 
 /* FMI 3.0: array variables over the FMI 2 storage (fmu_export/native/fmi3.py) */
-#define MRPQ_TOKEN3 "{4da92d34-14f6-feb5-22a6-df23a2baf238}"
-#define MRPQ_N_VARS3 45
-#define MRPQ_VR3_TIME 44
+#define MRPQ_TOKEN3 "{a02bd143-d407-f172-b93c-7f4890bd430e}"
+#define MRPQ_N_VARS3 56
+#define MRPQ_VR3_TIME 55
 typedef struct {
     int first; /* FMI 2 value reference of element 1 (-1: time) */
     int count;
@@ -258,7 +288,18 @@ static const MrpqVar3 MRPQ_VARS3[MRPQ_N_VARS3] = {
     {69, 1}, /* 41: hover_z */
     {70, 1}, /* 42: hover_yaw */
     {71, 1}, /* 43: mrp_set_start */
-    {-1, 1}, /* 44: time */
+    {72, 1}, /* 44: k_i */
+    {73, 1}, /* 45: M_i */
+    {74, 1}, /* 46: k_iw */
+    {75, 1}, /* 47: M_iw */
+    {76, 1}, /* 48: tau_c */
+    {77, 1}, /* 49: drag_lin0 */
+    {78, 1}, /* 50: drag_lin1 */
+    {79, 1}, /* 51: drag_lin2 */
+    {80, 1}, /* 52: drag_quad0 */
+    {81, 1}, /* 53: drag_quad1 */
+    {82, 1}, /* 54: drag_quad2 */
+    {-1, 1}, /* 55: time */
 };
 
 #endif

@@ -34,7 +34,7 @@ const casadi_int* mrpq_step_sparsity_in(casadi_int i);
 const casadi_int* mrpq_step_sparsity_out(casadi_int i);
 int mrpq_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mrpq_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mrpq_step_SZ_ARG 5
+#define mrpq_step_SZ_ARG 6
 #define mrpq_step_SZ_RES 2
 #define mrpq_step_SZ_IW 0
 #define mrpq_step_SZ_W 0
