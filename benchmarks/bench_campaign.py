@@ -16,9 +16,9 @@ Run: ``python benchmarks/bench_campaign.py [--runs 1000] [--t-final 30] [--subse
    side alone (the previous fast path).
 
 3. A continuous campaign: ``--continuous-runs`` runs of ``global`` (30 s) by
-   ``run_campaign(simulator="continuous")`` against the same starts through
-   ``simulate_hybrid`` one at a time (compiled, one thread) and with python-control's
-   right-hand side (``fast=False``), both measured on ``--subset`` runs and scaled.
+   ``run_campaign(simulator="continuous")`` on one worker and on one worker process per
+   core (the scaling, same run), and against the same starts with python-control's
+   right-hand side (``simulate_hybrid(fast=False)``, measured on ``--subset`` runs, scaled).
 
 Not a test: nothing is asserted; targets are printed with "met" / "MISSED".
 """
@@ -36,10 +36,9 @@ from scipy.integrate import solve_ivp
 
 from mrpquad_ctrl.campaigns.batch import simulate_batch
 from mrpquad_ctrl.campaigns.campaign import run_campaign
-from mrpquad_ctrl.campaigns.library import draw_initial_states, load_scenario
 from mrpquad_ctrl.hybrid import shortest_set
 from mrpquad_ctrl.iosys import closed_loop_iosys
-from mrpquad_ctrl.scenarios import get_scenario
+from mrpquad_ctrl.scenarios import draw_initial_states, get_scenario
 from mrpquad_ctrl.simulate import (
     _compiled_plant,
     _fast_dynamics,
@@ -59,7 +58,7 @@ def _timed(fn):
 
 
 def bench_batch(runs: int, t_final: float, subset: int) -> None:
-    sc = load_scenario("global")
+    sc = get_scenario("global")
     X0, _ = draw_initial_states(sc, np.random.SeedSequence(0).spawn(runs))
     t_c, _ = _timed(lambda: simulate_batch(X0[:2], sc.trajectory, t_final=0.02))
     t_b, res = _timed(lambda: simulate_batch(X0, sc.trajectory, t_final=t_final,
@@ -121,30 +120,60 @@ def bench_continuous(t_final: float) -> None:
           f"{np.max(np.abs(res_f.x[:T.size, :3] - resp.states.T[:res_f.t.size, :3])):.3g} m")
 
 
+def _spin(n: int) -> int:
+    """Pure-Python busy work (the machine's parallel-capacity probe)."""
+    acc = 0
+    for i in range(n):
+        acc += i * i
+    return acc
+
+
+def machine_scaling(workers: int, n: int = 4_000_000) -> float:
+    """Speed-up of ``workers`` processes over one on trivially parallel busy work, measured
+    now: the most any process-parallel campaign can show on this machine at this moment."""
+    import multiprocessing as mp
+
+    t_serial = _timed(lambda: [_spin(n) for _ in range(workers)])[0]
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    with ctx.Pool(workers) as pool:
+        t_par = _timed(lambda: pool.map(_spin, [n] * workers))[0]
+    return t_serial / t_par
+
+
 def bench_continuous_campaign(runs: int, subset: int) -> None:
-    """A continuous campaign (``run_campaign(simulator="continuous")``, a thread per core)
-    against the same starts one at a time with python-control's right-hand side
+    """A continuous campaign (``run_campaign(simulator="continuous")``) on one worker and on
+    one worker process per core, measured in the same run (the scaling, target >= 1.8x on
+    2 cores), against the same starts one at a time with python-control's right-hand side
     (``simulate_hybrid(fast=False)``, measured on ``subset`` runs and scaled)."""
-    sc = load_scenario("global")
+    sc = get_scenario("global")
     X0, _ = draw_initial_states(sc, np.random.SeedSequence(0).spawn(runs))
-    run_campaign("global", ["mrp_hybrid"], 2, 0, simulator="continuous", t_final=0.1)
+    cores = os.cpu_count() or 1
+    run_campaign("global", ["mrp_hybrid"], 2, 0, simulator="continuous", t_final=0.1,
+                 workers=1)
+    t_one, res1 = _timed(lambda: run_campaign("global", ["mrp_hybrid"], runs, 0,
+                                              simulator="continuous", workers=1))
     t_c, res = _timed(lambda: run_campaign("global", ["mrp_hybrid"], runs, 0,
-                                           simulator="continuous"))
+                                           simulator="continuous", workers=cores))
+    same = all(np.array_equal(res1.metrics["mrp_hybrid"][k], res.metrics["mrp_hybrid"][k],
+                              equal_nan=True) for k in res.metrics["mrp_hybrid"])
     cl = closed_loop_iosys(sc.trajectory, sc.params)
-    t_serial = _timed(lambda: [simulate_hybrid(cl, x, sc.t_final) for x in X0[:subset]])[0]
     t_slow = _timed(lambda: [simulate_hybrid(cl, x, sc.t_final, fast=False)
                              for x in X0[:subset]])[0]
     scale = runs / subset
     print(f"continuous campaign: {runs} runs of 'global' x {sc.t_final:g} s, mrp_hybrid, "
-          f"events located, {os.cpu_count()} threads")
-    print(f"  run_campaign(simulator='continuous') {t_c:8.2f} s  "
-          f"(success {100 * res.success_rate('mrp_hybrid'):.1f} %)")
-    print(f"  compiled flow, one thread            {t_serial * scale:8.2f} s  (measured on "
-          f"{subset} runs, scaled)")
+          f"events located; load average {'/'.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"  run_campaign(..., workers=1)         {t_one:8.2f} s  "
+          f"(success {100 * res1.success_rate('mrp_hybrid'):.1f} %)")
+    print(f"  run_campaign(..., workers={cores})         {t_c:8.2f} s  "
+          f"(results {'identical' if same else 'DIFFER'})")
+    probe = machine_scaling(cores)
+    target = 1.8 if cores >= 2 else 1.0
+    print(f"  scaling {cores} workers / 1 worker     {t_one / t_c:8.2f} x  (target >= "
+          f"{target:g}x on 2 cores: {'met' if t_one / t_c >= target else 'MISSED'})")
+    print(f"  machine probe: trivially parallel busy work scales {probe:.2f} x on {cores} "
+          f"processes right now (the ceiling any campaign can show here)")
     print(f"  python-control rhs (fast=False)      {t_slow * scale:8.1f} s  (measured on "
-          f"{subset} runs, scaled)")
-    print(f"  ratio vs python-control              {t_slow * scale / t_c:8.1f} x;  threads: "
-          f"{t_serial * scale / t_c:.2f} x")
+          f"{subset} runs, scaled); ratio {t_slow * scale / t_c:.1f} x")
 
 
 def main() -> None:

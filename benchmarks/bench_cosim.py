@@ -148,7 +148,7 @@ def main() -> None:
                 res[f"{key}_loop"].append(1e6 * r.wall_time / steps)
         lc_us: list[float] = []
         if not args.no_libcosim:
-            from mrpquad_ctrl.ssp import libcosim_cosimulate
+            from mrpquad_ctrl.cosim import libcosim_cosimulate
 
             for _ in range(max(1, min(args.repeats, 3))):
                 r = libcosim_cosimulate(controller, plant, sc, t_final=sim_t, dt=DT,

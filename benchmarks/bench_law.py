@@ -44,6 +44,28 @@ TARGET_BATCH_US = 1.0
 # --------------------------------------------------------------------------------------
 
 
+def paper_kernels():
+    """``law_kernel`` and ``law_kernel_batch`` of the paper's law (no controller states, z = 0)
+    with the signatures these benchmarks time: ``(x, r, h, P, out)`` and
+    ``(X, R, H, P, OUT)``."""
+    from numba import njit
+
+    from mrpquad_ctrl.law import N_Z
+    from mrpquad_ctrl.law import law_kernel as _lk
+    from mrpquad_ctrl.law import law_kernel_batch as _lkb
+
+    z0 = np.zeros(N_Z)
+
+    @njit
+    def law_kernel(x, r, h, P, out):
+        _lk(x, r, z0, h, P, out)
+
+    def law_kernel_batch(X, R, H, P, OUT):
+        _lkb(X, R, np.zeros((X.shape[0], N_Z)), H, P, OUT)
+
+    return law_kernel, law_kernel_batch
+
+
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise Hamilton product of (N, 4) scalar-first quaternions."""
     a0, a1, a2, a3 = a.T
@@ -114,9 +136,10 @@ def baseline_main(workdir: Path) -> None:
     """Time and evaluate the uncompiled kernel; write outputs and timings into ``workdir``."""
     import numba
 
-    from mrpquad_ctrl.law import N_LAW_OUT, law_kernel
+    from mrpquad_ctrl.law import N_LAW_OUT
     from mrpquad_ctrl.params import ControllerParams
 
+    law_kernel, _ = paper_kernels()
     if not numba.config.DISABLE_JIT:
         raise SystemExit("baseline mode needs NUMBA_DISABLE_JIT=1")
     X = np.load(workdir / "X.npy")
@@ -161,8 +184,9 @@ def run_baseline(workdir: Path) -> dict:
 def first_call_main() -> None:
     """Print JSON: import time and the first-call time of each entry point, in order."""
     t0 = time.perf_counter()
-    from mrpquad_ctrl.law import N_LAW_OUT, control_law, law_kernel, law_kernel_batch
+    from mrpquad_ctrl.law import N_LAW_OUT, control_law
     from mrpquad_ctrl.params import ControllerParams
+    law_kernel, law_kernel_batch = paper_kernels()
     t_import = time.perf_counter() - t0
     X, R, H = make_inputs(4)
     P = ControllerParams().as_array()
@@ -206,10 +230,10 @@ def main() -> None:
         control_law,
         control_law_batch,
         control_law_fast,
-        law_kernel,
-        law_kernel_batch,
     )
     from mrpquad_ctrl.params import ControllerParams
+
+    law_kernel, law_kernel_batch = paper_kernels()
 
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, numba {numba.__version__}, "
           f"{os.cpu_count()} CPUs, load average before start "

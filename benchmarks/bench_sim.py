@@ -5,7 +5,10 @@ Run: ``python benchmarks/bench_sim.py [--repeats 3] [--t-final 60]``.
 The paper run of Section VI (:class:`~mrpquad_ctrl.trajectory.PaperTrajectory`, initial state
 ``initial_state(yaw=3 pi / 2)``, 60 s) is simulated by
 
-* ``simulate_sampled`` (controller at 100 Hz with zero-order hold, plant by RK4),
+* ``simulate_sampled`` (controller at 100 Hz with zero-order hold, plant by RK4): one
+  compiled loop per run (Assumption-1 check, jump rule, law, plant RK4, logging), and for
+  comparison the same run sample by sample in Python (a ``HybridController`` subclass passed
+  as ``controller=``, which takes the per-sample path),
 * ``simulate_hybrid`` (continuous flows by ``solve_ivp`` DOP853, rtol 1e-9, atol 1e-10,
   jumps located as events),
 
@@ -25,13 +28,14 @@ import time
 import control as ct
 import numpy as np
 
-from mrpquad_ctrl.hybrid import shortest_set
+from mrpquad_ctrl.hybrid import HybridController, shortest_set
 from mrpquad_ctrl.iosys import closed_loop_iosys
 from mrpquad_ctrl.simulate import initial_state, simulate_hybrid, simulate_sampled
 from mrpquad_ctrl.trajectory import PaperTrajectory
 
 DT = 0.01
-TARGET_SAMPLED_S = 1.0
+#: Ratio python-control / simulate_sampled the compiled sampled run must reach, and the goal.
+TARGET_SAMPLED_RATIO, GOAL_SAMPLED_RATIO = 300.0, 700.0
 SOLVER = {"method": "DOP853", "rtol": 1e-9, "atol": 1e-10}
 SLOW_BASELINE_S = 20.0  # a baseline slower than this is run once only
 
@@ -82,6 +86,17 @@ def main() -> None:
           f"{t_warm:.2f} s")
 
     t_s, ts_all, res_s = _best_of(lambda: simulate_sampled(cl, x0, tf, dt=DT), reps)
+
+    class PerSample(HybridController):
+        """The same controller; overriding update sends simulate_sampled down its
+        per-sample Python path."""
+
+        def update(self, t, x, r):
+            return super().update(t, x, r)
+
+    t_p, _, res_p = _best_of(lambda: simulate_sampled(cl, x0, tf, dt=DT,
+                                                      controller=PerSample()), 1)
+    same = (np.array_equal(res_p.x, res_s.x) and np.array_equal(res_p.law, res_s.law))
     t_h, th_all, res_h = _best_of(lambda: simulate_hybrid(cl, x0, tf), reps)
 
     T = np.arange(0.0, tf + 0.5 * DT, DT)
@@ -118,9 +133,15 @@ def main() -> None:
     print("-" * len(hdr))
     print(f"{'ct.input_output_response (DOP853, baseline)':44s} {t_b:8.2f} {1.0:6.1f}x "
           f"{'-':>16s} {tb.size:7d} {'-':>6s}  ({base_note})")
-    print(f"{'simulate_sampled (100 Hz ZOH, RK4 x10)':44s} {t_s:8.3f} {t_b / t_s:6.1f}x "
-          f"{d_s:16.2e} {n_s:7d} {len(res_s.jumps):6d}  <= {TARGET_SAMPLED_S:g} s "
-          f"({'met' if t_s <= TARGET_SAMPLED_S else 'MISSED'})")
+    ratio = t_b / t_s
+    verdict = ("goal met" if ratio >= GOAL_SAMPLED_RATIO else
+               "met" if ratio >= TARGET_SAMPLED_RATIO else "MISSED")
+    print(f"{'simulate_sampled (100 Hz ZOH, RK4 x10)':44s} {t_s:8.3f} {ratio:6.0f}x "
+          f"{d_s:16.2e} {n_s:7d} {len(res_s.jumps):6d}  >= {TARGET_SAMPLED_RATIO:.0f}x, "
+          f"goal {GOAL_SAMPLED_RATIO:.0f}x ({verdict})")
+    print(f"{'  same run, per-sample Python path':44s} {t_p:8.3f} {t_b / t_p:6.1f}x "
+          f"{'-':>16s} {res_p.t.size:7d} {len(res_p.jumps):6d}  "
+          f"{'bit-identical' if same else 'DIFFERS'}; compiled loop {t_p / t_s:.0f}x faster")
     print(f"{'simulate_hybrid (DOP853, events)':44s} {t_h:8.2f} {t_b / t_h:6.1f}x "
           f"{d_h:16.2e} {n_h:7d} {len(res_h.jumps):6d}")
     print()
