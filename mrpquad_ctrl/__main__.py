@@ -2,6 +2,10 @@
 
 import sys
 
-from .cli import main
+try:
+    from .cli import main
+except KeyboardInterrupt:  # Ctrl-C while the command line is still being imported
+    print("mrpquad: interrupted; no partial output was kept", file=sys.stderr)
+    sys.exit(130)
 
 sys.exit(main())

@@ -321,12 +321,35 @@ def test_cli_ctrl_c_exits_130_without_traceback_or_partial_output(tmp_path):
     import signal
     import time
 
+    # a short run first, so that the numba compile (cold on a fresh install, and longer on a
+    # loaded machine) is cached and the interrupt below lands in the run, not in the compile
+    warm = tmp_path.parent / f"{tmp_path.name}-warm"
+    subprocess.run([sys.executable, "-m", "mrpquad_ctrl", "simulate", "--out", str(warm),
+                    "--t-final", "0.1", "--quiet"], capture_output=True, timeout=600, check=True)
     out = tmp_path / "paper"
     # a 3600 s paper run: the compiled continuous simulator finishes the 60 s one in ~1 s
     proc = subprocess.Popen([sys.executable, "-m", "mrpquad_ctrl", "simulate", "--out",
                              str(out), "--t-final", "3600"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)  # well into the run
+    time.sleep(6.0)  # well into the run (the compiled kernels are cached: see above)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("delay", [0.4, 1.0])
+def test_cli_ctrl_c_while_starting_exits_130(tmp_path, delay):
+    """A Ctrl-C while the command line imports its modules (CPython would otherwise turn an
+    interrupt caught there into a death by SIGINT, status -2, under ``python -m``)."""
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "mrpquad_ctrl", "simulate", "--out",
+                             str(tmp_path / "paper"), "--t-final", "3600"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

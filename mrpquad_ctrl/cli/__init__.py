@@ -89,10 +89,10 @@ def main(argv: list[str] | None = None) -> int:
     int
         The exit status (0, 1, 2 or 130; see the module docstring).
     """
-    parser = build_parser()
     command = "mrpquad"
     with sigint_guard():
         try:
+            parser = build_parser()
             try:
                 args = parser.parse_args(argv)
             except SystemExit as exc:  # --help/--version (0) or a usage error (2, printed)
@@ -111,4 +111,17 @@ def main(argv: list[str] | None = None) -> int:
             return rc
         except KeyboardInterrupt:
             print(f"{command}: interrupted; no partial output was kept", file=sys.stderr)
+            _forget_unhandled_interrupt()
             return 130
+
+
+def _forget_unhandled_interrupt() -> None:
+    """Clear CPython's "unhandled KeyboardInterrupt" flag after the interrupt was handled.
+
+    CPython (3.11) sets that flag when a KeyboardInterrupt leaves code run from a string
+    (``exec(source)``, as :mod:`dataclasses` and :mod:`collections` do while a module is
+    imported) and, under ``python -m``, kills the process with SIGINT at exit (status -2
+    instead of 130) even though the interrupt was caught. The flag is reset when the next
+    string of code starts, so running an empty one clears it.
+    """
+    exec("None")  # noqa: S102 -- a constant, to reset the interpreter's flag
