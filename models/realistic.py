@@ -22,16 +22,20 @@ The z component of ``F_B`` and the torque go through the kernel of eq (6) unchan
 the ideal plant's for the (saturated) command.
 
 Mixer saturation priority (per-rotor limits ``f_min = k_eta w_min^2``, ``f_max = k_eta
-w_max^2``):
+w_max^2``; the desaturation order of PX4's multirotor mixer with air mode off, which keeps the
+vehicle's attitude control when the rotors run out at the top):
 
-1. collective thrust ``T`` is clipped to the range the rotors can give at zero torque and is
-   then always delivered exactly;
-2. roll/pitch torque ``(tau_x, tau_y)`` is scaled by the largest ``beta in [0, 1]`` that keeps
-   every rotor within its limits (its direction is kept);
+1. roll/pitch torque ``(tau_x, tau_y)`` first: scaled by the largest ``beta in [0, 1]`` for
+   which *some* collective thrust keeps every rotor within its limits (its direction is
+   kept; ``beta < 1`` only when the demanded rotor spread exceeds ``f_max - f_min``);
+2. collective thrust next: ``T`` is lowered to the largest value that delivers that
+   roll/pitch torque. It is never raised: a command below the range (near idle) keeps its
+   thrust (clipped to the zero-torque floor) and roll/pitch is scaled to what fits, so the
+   rotors never push harder than asked;
 3. yaw torque ``tau_z`` gets what margin is left: scaled by the largest ``alpha in [0, 1]``.
 
-So yaw is shed first, then roll/pitch, and thrust last; a command inside the limits passes
-unchanged (``beta = alpha = 1``).
+So yaw is shed first, then thrust, and roll/pitch last (except at idle); a command inside the
+limits passes unchanged (``beta = alpha = 1``, ``T`` exact).
 
 Sensors: outputs are ``p + n_p``, ``v + n_v``, ``q_hat (x) (1, n_att / 2)`` normalised (``q_hat =
 q/|q|``; the state quaternion is continuous, so the output is sign-continuous), and the gyro
@@ -241,6 +245,9 @@ class RotorcraftParams:
         A = allocation_matrix(pos, dirs, self.k_m / self.k_eta)
         if np.linalg.cond(A) > 1e8:
             raise ValueError("the rotor geometry gives a singular allocation matrix")
+        if np.any(np.linalg.inv(A)[:, 0] <= 0.0):
+            raise ValueError("the rotor geometry gives a rotor a non-positive share of the "
+                             "collective thrust (every rotor must push: check rotor_pos)")
         arrays = {"J": J, "J_inv": _inverse_inertia(J), "rotor_positions": pos,
                   "allocation": A, "mixer": np.linalg.inv(A), "c_D": c_D}
         for name, arr in arrays.items():
@@ -376,28 +383,44 @@ def _scale_into_limits(f, d, fmin, fmax):  # pragma: no cover - jit
 @njit(cache=True)
 def _mix_into(T, tx, ty, tz, P, f):  # pragma: no cover - jit
     """Per-rotor thrusts ``f`` (N) for the command, with the saturation priority of the module
-    docstring: thrust clipped, then roll/pitch scaled by beta, then yaw by alpha."""
+    docstring: roll/pitch scaled by beta, then the thrust lowered into the range that leaves
+    it deliverable, then yaw scaled by alpha. Needs ``c_i = P[_MIX + 4 i] > 0`` (checked by
+    :class:`RotorcraftParams`)."""
     fmin = P[_FMIN]
     fmax = P[_FMAX]
-    tlo = -np.inf
-    thi = np.inf
-    for i in range(4):
-        c = P[_MIX + 4 * i]
-        if c > 0.0:
-            tlo = max(tlo, fmin / c)
-            thi = min(thi, fmax / c)
-        elif c < 0.0:
-            tlo = max(tlo, fmax / c)
-            thi = min(thi, fmin / c)
-    Tc = min(max(T, tlo), thi)
+    c = np.empty(4)
     d = np.empty(4)
     for i in range(4):
-        f[i] = P[_MIX + 4 * i] * Tc
+        c[i] = P[_MIX + 4 * i]
         d[i] = P[_MIX + 4 * i + 1] * tx + P[_MIX + 4 * i + 2] * ty
-    beta = _scale_into_limits(f, d, fmin, fmax)
+    # 1. the largest beta in [0, 1] for which some thrust T' keeps every rotor in its limits:
+    #    (fmin - beta d_i) / c_i <= (fmax - beta d_j) / c_j for every pair (i, j)
+    beta = 1.0
     for i in range(4):
-        f[i] = f[i] + beta * d[i]
+        for j in range(4):
+            k = d[j] / c[j] - d[i] / c[i]
+            if k > 0.0:
+                beta = min(beta, (fmax / c[j] - fmin / c[i]) / k)
+    beta = max(beta, 0.0)
+    # 2. the commanded thrust, lowered into the range that delivers beta (tau_x, tau_y);
+    #    it is never raised: below that range (near idle) roll/pitch gives way instead
+    tlo = -np.inf
+    thi = np.inf
+    tfloor = -np.inf
+    for i in range(4):
+        tlo = max(tlo, (fmin - beta * d[i]) / c[i])
+        thi = min(thi, (fmax - beta * d[i]) / c[i])
+        tfloor = max(tfloor, fmin / c[i])
+    Tc = min(T, thi)
+    if Tc < tlo:
+        Tc = max(Tc, tfloor)
+        for i in range(4):
+            f[i] = c[i] * Tc
+        beta = min(beta, _scale_into_limits(f, d, fmin, fmax))
+    for i in range(4):
+        f[i] = c[i] * Tc + beta * d[i]
         d[i] = P[_MIX + 4 * i + 3] * tz
+    # 3. yaw gets the margin left
     alpha = _scale_into_limits(f, d, fmin, fmax)
     for i in range(4):
         f[i] = min(max(f[i] + alpha * d[i], fmin), fmax)  # clip: rounding only

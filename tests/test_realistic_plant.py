@@ -131,34 +131,107 @@ def test_saturation_sheds_yaw_first():
                                   abs=1e-9)
 
 
-def test_saturation_scales_roll_pitch_keeps_thrust_and_direction():
-    """A roll/pitch demand beyond the limits: T exact, (tau_x, tau_y) scaled by the largest
-    feasible beta < 1 (direction kept); yaw then gets the largest alpha the remaining margin
-    allows -- all of it when its sign unloads the saturated rotor, none when it loads it."""
+def _lp_reference(p, T, tau):
+    """Independent reference of the saturation priority by a linear program (scipy's HiGHS
+    on the independent allocation inverse): the largest roll/pitch scale beta for which some
+    thrust fits, the thrust lowered into the range that delivers it (near idle: the thrust
+    kept and beta found by bisection), then the largest yaw scale alpha (bisection)."""
+    from scipy.optimize import linprog
+
+    Minv = np.linalg.inv(reference_allocation(p))
+    c, d = Minv[:, 0], Minv[:, 1:3] @ np.asarray(tau[:2], dtype=float)
+    # variables (beta, T'): maximise beta s.t. f_min <= c T' + beta d <= f_max
+    A = np.vstack([np.column_stack([d, c]), -np.column_stack([d, c])])
+    b = np.concatenate([np.full(4, p.f_max), np.full(4, -p.f_min)])
+    lp = linprog([-1.0, 0.0], A_ub=A, b_ub=b, bounds=[(0.0, 1.0), (None, None)],
+                 method="highs")
+    assert lp.status == 0
+    beta = lp.x[0]
+    lo = max((p.f_min - beta * d[i]) / c[i] for i in range(4))
+    hi = min((p.f_max - beta * d[i]) / c[i] for i in range(4))
+    Tc = min(T, hi)
+    if Tc < lo:  # the thrust is never raised: roll/pitch gives way at the (floored) thrust
+        Tc = max(Tc, max(p.f_min / ci for ci in c))
+        beta = min(beta, largest_feasible(p, lambda s: [Tc, *(s * np.asarray(tau[:2])), 0.0]))
+    alpha = largest_feasible(p, lambda a: [Tc, *(beta * np.asarray(tau[:2])), a * tau[2]])
+    return beta, Tc, alpha
+
+
+def test_roll_pitch_kept_first_by_lowering_the_thrust():
+    """Roll/pitch before thrust (PX4's desaturation order, air mode off): near full thrust
+    the collective thrust comes down so that the whole roll/pitch torque is delivered, to the
+    largest thrust that allows it (linear-program reference); near idle the thrust is not
+    raised and roll/pitch is scaled instead."""
     p = ARD
-    T = 4.5
-    for tz, alpha_expected in [(0.01, 1.0), (-0.01, 0.0)]:
+    tau = np.array([0.08, -0.05, 0.0])
+    T = 3.98 * p.f_max
+    f, beta, _ = mix(p, T, tau)
+    w = wrench(p, f)
+    b_ref, T_ref, _ = _lp_reference(p, T, tau)
+    assert beta == 1.0 == pytest.approx(b_ref, abs=1e-9)
+    np.testing.assert_allclose(w[1:3], tau[:2], rtol=0, atol=1e-12)
+    assert w[0] == pytest.approx(T_ref, abs=1e-9) and w[0] < T - 0.01
+    assert np.isclose(f, p.f_max, atol=1e-12).any()
+    T = 0.3  # N: below the thrust the torque needs (4 f_min + the rotor spread)
+    f, beta, _ = mix(p, T, tau)
+    w = wrench(p, f)
+    b_ref, T_ref, _ = _lp_reference(p, T, tau)
+    assert w[0] == pytest.approx(max(T, 4 * p.f_min), abs=1e-12) == pytest.approx(T_ref)
+    assert 0.0 <= beta < 1.0 and beta == pytest.approx(b_ref, abs=1e-8)
+    np.testing.assert_allclose(w[1:3], beta * tau[:2], rtol=0, atol=1e-12)
+
+
+def test_roll_pitch_beyond_the_rotor_spread_is_scaled_with_its_direction():
+    """A roll/pitch demand no thrust can deliver: scaled by the largest feasible beta < 1
+    (direction kept), the thrust moved into the one range that delivers it; yaw then gets
+    the margin left, which is none: the rotor spread is used up."""
+    p = ARD
+    for tz in (0.01, -0.01):
         tau = np.array([0.6, 0.3, tz])
-        f, beta, alpha = mix(p, T, tau)
+        f, beta, alpha = mix(p, 4.5, tau)
         w = wrench(p, f)
-        assert beta == pytest.approx(largest_feasible(p, lambda b, tau=tau: [T, *(b * tau[:2]),
-                                                                             0.0]), abs=1e-9)
-        assert 0.0 < beta < 1.0
-        assert w[0] == pytest.approx(T, abs=1e-12)
+        b_ref, T_ref, a_ref = _lp_reference(p, 4.5, tau)
+        assert 0.0 < beta < 1.0 and beta == pytest.approx(b_ref, abs=1e-9)
         np.testing.assert_allclose(w[1:3], beta * tau[:2], rtol=0, atol=1e-12)
-        assert alpha == alpha_expected
+        assert w[0] == pytest.approx(T_ref, abs=1e-9)
+        assert alpha == pytest.approx(0.0, abs=1e-12) and a_ref == pytest.approx(0.0, abs=1e-9)
         assert w[3] == pytest.approx(alpha * tz, abs=1e-12)
-        assert alpha == 1.0 or np.isclose(f, [[p.f_min], [p.f_max]]).any()
+
+
+@pytest.mark.parametrize("layout", ["x", "+"])
+def test_mixer_matches_the_linear_program_reference(layout):
+    """300 random commands, inside and far outside the limits: beta, the delivered thrust and
+    alpha equal the linear-program reference, every rotor stays inside its limits."""
+    p = ARD.replace(layout=layout)
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        T = rng.uniform(-2.0, 5.0 * p.f_max)
+        tau = rng.uniform(-1.0, 1.0, 3) * rng.choice([0.01, 0.1, 1.0]) * np.array([1, 1, 0.3])
+        f, beta, alpha = mix(p, T, tau)
+        b_ref, T_ref, a_ref = _lp_reference(p, T, tau)
+        w = wrench(p, f)
+        assert beta == pytest.approx(b_ref, abs=1e-8)
+        assert w[0] == pytest.approx(T_ref, abs=1e-8)
+        assert alpha == pytest.approx(a_ref, abs=1e-8)
+        np.testing.assert_allclose(w[1:], [beta * tau[0], beta * tau[1], alpha * tau[2]],
+                                   rtol=0, atol=1e-10)
+        assert np.all(f >= p.f_min - 1e-15) and np.all(f <= p.f_max + 1e-15)
 
 
 @pytest.mark.parametrize("T, level", [(50.0, "f_max"), (-3.0, "f_min")])
 def test_collective_thrust_clipped(T, level):
-    """T outside [4 f_min, 4 f_max]: every rotor at the limit, no torque (roll/pitch and yaw
-    have no margin)."""
+    """T outside [4 f_min, 4 f_max] with no torque: every rotor at the limit."""
     p = ARD
-    f, beta, alpha = mix(p, T, [0.1, -0.1, 0.05])
+    f, beta, alpha = mix(p, T, [0.0, 0.0, 0.0])
     np.testing.assert_allclose(f, getattr(p, level), rtol=0, atol=1e-15)
-    assert beta == pytest.approx(0.0, abs=1e-12) and alpha == pytest.approx(0.0, abs=1e-12)
+    assert beta == 1.0 and alpha == 1.0
+
+
+def test_a_rotor_that_does_not_push_is_refused():
+    """A geometry whose mixer gives a rotor a non-positive thrust share is refused."""
+    pos = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [3.0, -1.0, 0.0]])
+    with pytest.raises(ValueError, match="share of the collective thrust|singular"):
+        ARD.replace(rotor_pos=0.1 * pos)
 
 
 # ---------------------------------------------------------------------------------- rotor lag
