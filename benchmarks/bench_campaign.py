@@ -15,7 +15,11 @@ Run: ``python benchmarks/bench_campaign.py [--runs 1000] [--t-final 30] [--subse
    (solve_ivp on python-control's dynamics) and vs ``solve_ivp`` on the compiled right-hand
    side alone (the previous fast path).
 
-3. A continuous campaign: ``--continuous-runs`` runs of ``global`` (30 s) by
+3. The realistic plant in the batch (``--realistic crazyflie ...``): the same starts and
+   gains on the rigid batch and on the realistic batch (the target: realistic <= 3x rigid per
+   simulated run-second), and the one-run path (``simulate_sampled`` on ``realistic_iosys``).
+
+4. A continuous campaign: ``--continuous-runs`` runs of ``global`` (30 s) by
    ``run_campaign(simulator="continuous")`` on one worker and on one worker process per
    core (the scaling, same run), and against the same starts with python-control's
    right-hand side (``simulate_hybrid(fast=False)``, measured on ``--subset`` runs, scaled).
@@ -38,6 +42,7 @@ from mrpquad_ctrl.campaigns.batch import simulate_batch
 from mrpquad_ctrl.campaigns.campaign import run_campaign
 from mrpquad_ctrl.hybrid import shortest_set
 from mrpquad_ctrl.iosys import closed_loop_iosys
+from mrpquad_ctrl.params import ControllerParams
 from mrpquad_ctrl.scenarios import draw_initial_states, get_scenario
 from mrpquad_ctrl.simulate import (
     _compiled_plant,
@@ -45,6 +50,7 @@ from mrpquad_ctrl.simulate import (
     simulate_hybrid,
     simulate_sampled,
 )
+from mrpquad_models.quadrotor import PlantParams
 
 TARGET_BATCH_S = 5.0
 TARGET_CONT_RATIO = 10.0
@@ -85,6 +91,41 @@ def bench_batch(runs: int, t_final: float, subset: int) -> None:
     print(f"  max |x_batch - x_one-run| on the subset: {dev:.3g}")
     print(f"  completed {np.mean(res.status == 0) * 100:.1f} %, jumps in "
           f"{np.mean(res.n_jumps > 0) * 100:.1f} % of runs")
+
+
+def bench_realistic_batch(runs: int, t_final: float, subset: int, vehicle: str) -> None:
+    """The realistic plant in the batch against the rigid batch on the same starts and gains
+    (cost per simulated run-second, same run), and against the one-run path it replaced
+    (``simulate_sampled`` on ``realistic_iosys``, measured on ``subset`` runs, scaled)."""
+    from mrpquad_models import RotorcraftParams, realistic_iosys
+    from mrpquad_models.realistic import realistic_initial_state
+
+    sc = get_scenario("global")
+    rp = RotorcraftParams.from_vehicle(vehicle)
+    prm = ControllerParams.for_vehicle(vehicle)
+    X0, _ = draw_initial_states(sc, np.random.SeedSequence(0).spawn(runs))
+    XR = np.array([realistic_initial_state(x, rp) for x in X0])
+    pp = PlantParams(m=rp.mass, J=rp.J, g=rp.g, k_norm=rp.k_norm)
+    simulate_batch(X0[:2], sc.trajectory, t_final=0.02, params=prm, plant=pp)
+    simulate_batch(XR[:2], sc.trajectory, t_final=0.02, params=prm, plant=rp)
+    t_rig, _ = _timed(lambda: simulate_batch(X0, sc.trajectory, t_final=t_final, params=prm,
+                                             plant=pp))
+    t_rl, res = _timed(lambda: simulate_batch(XR, sc.trajectory, t_final=t_final,
+                                              params=prm, plant=rp))
+    cl = closed_loop_iosys(sc.trajectory, prm, plant=realistic_iosys(rp))
+    t_one = sum(_timed(lambda i=i: simulate_sampled(cl, XR[i], t_final))[0]
+                for i in range(subset)) / subset * runs
+    per = runs * t_final
+    print(f"realistic batch ({vehicle}): {runs} runs x {t_final:g} s, recommended gains")
+    print(f"  rigid batch                   {t_rig:8.2f} s  ({t_rig / per * 1e6:.1f} us per "
+          f"simulated run-second)")
+    print(f"  realistic batch               {t_rl:8.2f} s  ({t_rl / per * 1e6:.1f} us per "
+          f"simulated run-second)")
+    ratio = t_rl / t_rig
+    print(f"  realistic / rigid             {ratio:8.2f} x  (target <= 3: "
+          f"{'met' if ratio <= 3.0 else 'MISSED'})")
+    print(f"  one-run path (scaled)         {t_one:8.1f} s  ({t_one / t_rl:.0f} x the batch)")
+    print(f"  completed {np.mean(res.status == 0) * 100:.1f} %")
 
 
 def bench_continuous(t_final: float) -> None:
@@ -184,8 +225,12 @@ def main() -> None:
     ap.add_argument("--continuous-t-final", type=float, default=60.0)
     ap.add_argument("--skip-continuous", action="store_true")
     ap.add_argument("--continuous-runs", type=int, default=200)
+    ap.add_argument("--realistic", nargs="*", default=["crazyflie"],
+                    help="presets whose realistic plant is benchmarked in the batch")
     a = ap.parse_args()
     bench_batch(a.runs, a.t_final, a.subset)
+    for vehicle in a.realistic:
+        bench_realistic_batch(a.runs, a.t_final, min(a.subset, 10), vehicle)
     if not a.skip_continuous:
         bench_continuous(a.continuous_t_final)
         bench_continuous_campaign(a.continuous_runs, min(a.subset, a.continuous_runs))

@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 import mrpquad_ctrl as mq
 from mrpquad_ctrl.campaigns.batch import (
     CONTROLLERS,
+    LOG_CHANNELS,
     STATUS_BAD_START,
     STATUS_DIVERGED,
     STATUS_OK,
@@ -238,11 +239,59 @@ def test_dask_backend_equals_local():
         assert np.array_equal(v, remote.metrics["mrp_hybrid"][k], equal_nan=True), k
 
 
-def test_realistic_scenario_runs_the_one_run_path():
-    r = run_campaign("realistic_ardrone2", ["mrp_hybrid"], runs=1, seed=0, t_final=0.5)
-    assert np.isfinite(r.metrics["mrp_hybrid"]["max_pos_err"][0])
-    with pytest.raises(ParameterError, match="one-run path"):
-        run_campaign("realistic_ardrone2", ["mrp_noswitch"], runs=1, seed=0, t_final=0.5)
+@pytest.mark.parametrize("vehicle", ["crazyflie", "ardrone2"])
+def test_realistic_batch_equals_simulate_sampled_run_by_run(vehicle):
+    """The realistic plant in the compiled batch: every run equal to ``simulate_sampled`` on
+    ``realistic_iosys`` (state, rotor speeds, commands, MRP set), on random global starts that
+    drive the rotors into their limits (the rotor-limit channel must see it)."""
+    from mrpquad_models import RotorcraftParams, realistic_iosys
+    from mrpquad_models.realistic import mixer_saturated, realistic_initial_state
+
+    rp = RotorcraftParams.from_vehicle(vehicle)
+    params = mq.ControllerParams.for_vehicle(vehicle)
+    traj = Hover(position=(0.0, 0.0, 1.0))
+    cl = mq.closed_loop_iosys(traj, params, plant=realistic_iosys(rp))
+    X0 = np.array([realistic_initial_state(x, rp) for x in _random_starts(5, 21)])
+    res = simulate_batch(X0, traj, t_final=T_SHORT, params=params, full_log=True, plant=rp)
+    assert np.all(res.status == STATUS_OK)
+    worst = 0.0
+    limit = LOG_CHANNELS.index("rotor_limit")
+    for i, x0 in enumerate(X0):
+        r = mq.simulate_sampled(cl, x0, T_SHORT)
+        n = r.t.size
+        assert res.last[i] == n - 1 and res.x.shape[2] == 17
+        worst = max(worst, float(np.max(np.abs(r.x - res.x[i, :n]))),
+                    float(np.max(np.abs(r.law[:, :4] - res.u[i, :n, :4]))))
+        assert np.array_equal(r.h, res.u[i, :n, 4])
+        sat = mixer_saturated(rp, r.law[:, :4])
+        np.testing.assert_array_equal(res.log[i, :n, limit], sat.astype(float))
+    assert worst == 0.0  # the same kernels in the same order: bit for bit
+    assert np.nansum(res.log[:, :, limit]) >= 5  # the rotors did hit their limits
+    rigid = simulate_batch(X0[:, :13], traj, t_final=0.1, params=params)
+    assert np.all(np.isnan(rigid.log[:, :, limit]))
+
+
+def test_realistic_batch_rejects_bad_input():
+    from mrpquad_models import RotorcraftParams
+
+    rp = RotorcraftParams.from_vehicle("crazyflie")
+    traj = Hover(position=(0.0, 0.0, 1.0))
+    x13 = mq.initial_state(p=(0.0, 0.0, 1.0))
+    with pytest.raises(StateError, match=r"\(N, 17\).*realistic plant"):
+        simulate_batch(x13[None], traj, t_final=0.1, plant=rp)
+    with pytest.raises(StateError, match="rotor speeds of run 0"):
+        simulate_batch(np.r_[x13, [np.nan] * 4][None], traj, t_final=0.1, plant=rp)
+    with pytest.raises(ParameterError, match="realistic plant only"):
+        simulate_batch(x13[None], traj, t_final=0.1, wind=(1.0, 0.0, 0.0))
+    with pytest.raises(ParameterError, match="PlantParams.*RotorcraftParams"):
+        simulate_batch(x13[None], traj, t_final=0.1, plant="crazyflie")
+
+
+def test_realistic_scenarios_run_every_controller_in_the_batch():
+    """A realistic library scenario runs under every controller (the compiled batch)."""
+    r = run_campaign("realistic_ardrone2", list(CONTROLLERS), runs=2, seed=0, t_final=0.5)
+    for c in CONTROLLERS:
+        assert np.all(np.isfinite(r.metrics[c]["max_pos_err"])), c
 
 
 def test_mrp_hybrid_succeeds_in_every_run_of_a_small_global_campaign():

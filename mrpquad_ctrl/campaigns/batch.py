@@ -1,11 +1,13 @@
 """Batch sampled-data simulator: N runs advanced together by one compiled ``prange`` loop.
 
-Each run is exactly the loop of :func:`mrpquad_ctrl.simulate_sampled` with the rigid-body
-plant: at each sample ``t_k = k dt`` measure the plant output (``q`` normalised), optionally
-add seeded measurement noise, call the controller's compiled *step kernel* (for the MRP
-variants :func:`mrpquad_ctrl.hybrid.hybrid_step_kernel`, the one implementation of a hybrid
-sample), hold its ``T, tau`` and advance the plant by ``substeps`` RK4 steps of the plant's
-own kernel (:func:`mrpquad_models.quadrotor._rk4_kernel`, imported, not copied). A run whose
+Each run is exactly the loop of :func:`mrpquad_ctrl.simulate_sampled`: at each sample
+``t_k = k dt`` measure the plant output (``q`` normalised), optionally add seeded measurement
+noise, call the controller's compiled *step kernel* (for the MRP variants
+:func:`mrpquad_ctrl.hybrid.hybrid_step_kernel`, the one implementation of a hybrid sample),
+hold its ``T, tau`` and advance the plant by ``substeps`` RK4 steps of the plant's own kernel,
+imported, not copied: the rigid body's (:func:`mrpquad_models.quadrotor._rk4_kernel`) or the
+realistic plant's (rotor lag and limits, the mixer, drag, steady wind;
+``mrpquad_models.realistic._rl_rk4_kernel``), chosen by ``plant``. A run whose
 state stops being finite, or whose law output is not finite, stops and is flagged
 (``STATUS_DIVERGED``); the Zeno cap stops it with ``STATUS_JUMP_CAP``.
 
@@ -40,6 +42,13 @@ import numpy as np
 from numba import njit, prange
 
 from mrpquad_models.quadrotor import PlantParams, _rk4_kernel
+from mrpquad_models.realistic import (
+    N_PVEC,
+    N_REALISTIC_STATE,
+    RotorcraftParams,
+    _mix_into,
+    _rl_rk4_kernel,
+)
 
 from ..baselines.lee_se3 import LEE_SLICE, N_LEE_OUT, lee_param_vector, lee_se3_kernel
 from ..baselines.quat_hybrid import N_QH_OUT, QH_SLICE, quat_hybrid_kernel, quat_param_vector
@@ -69,9 +78,12 @@ __all__ = ["CONTROLLERS", "LOG_CHANNELS", "STATUS_NAMES", "BatchController", "Ba
 #: (``w - E^T w_d``, rad/s); ``T`` thrust command (N); ``tau_sq`` |tau|^2 (N^2 m^2);
 #: ``sat_p`` max_i |sigma_p,i| / M_p (saturation level of the position loop); ``h`` the MRP
 #: set applied; ``n_jumps`` switches so far. Commands are those held over the next interval.
+#: ``rotor_limit`` 1 when the realistic plant's mixer cannot deliver the held command (a rotor
+#: at a limit), 0 when it can, NaN on the rigid body (no rotors).
 LOG_CHANNELS: tuple[str, ...] = ("pos_err", "att_err", "att_rate", "T", "tau_sq", "sat_p",
-                                 "h", "n_jumps")
+                                 "h", "n_jumps", "rotor_limit")
 N_LOG = len(LOG_CHANNELS)
+_ROTOR_LIMIT = LOG_CHANNELS.index("rotor_limit")
 
 #: Per-run termination codes of :attr:`BatchResult.status`.
 STATUS_NAMES: tuple[str, ...] = ("t_final", "diverged", "jump_cap", "bad_start")
@@ -109,17 +121,35 @@ def log_rows(X, L, M_p, J, out):  # pragma: no cover - jit
     ``L`` (N, N_LAW_OUT), jump count ``J`` (N,), into ``out`` (N, len(LOG_CHANNELS))."""
     for k in range(X.shape[0]):
         _log_row(X[k], L[k], M_p, J[k], out[k])
+        out[k, _ROTOR_LIMIT] = np.nan
 
 
-def _batch_loop(step, log_row):
+@njit(cache=True, error_model="numpy")
+def _rotor_limit(app, PP, f):  # pragma: no cover - jit
+    """1.0 when the realistic plant's mixer does not deliver the command ``app[0:4]`` (a rotor
+    at a limit: roll/pitch or yaw scaled, or the thrust moved), else 0.0; ``f`` scratch (4)."""
+    beta, alpha = _mix_into(app[0], app[1], app[2], app[3], PP, f)
+    delivered = f[0] + f[1] + f[2] + f[3]  # the allocation's thrust row is (1, 1, 1, 1)
+    moved = abs(delivered - app[0]) > 1e-9 * (1.0 + abs(app[0]))
+    return 1.0 if (beta < 1.0 or alpha < 1.0 or moved) else 0.0
+
+
+def _batch_loop(step, log_row, realistic=False):
     """Source of the compiled batch loop around the step kernel ``step`` and the log-row
-    function ``log_row`` (see :func:`batch_kernel`)."""
+    function ``log_row`` (see :func:`batch_kernel`); ``realistic``: the plant is
+    :mod:`mrpquad_models.realistic` (17 states, its RK4 kernel, mixer and steady wind; the
+    measurement is the rigid body's 13 outputs, as that plant's noise-free output), else the
+    rigid body of eq (6)."""
 
     def loop(X0, R, ref_of, P, par_of, rule_code, H0, max_jumps, n, dt, substeps, m, J, J_inv,
-             g, k_norm, noise_std, keys, every, n_out, LOG, LX, LU, status, last, njumps):
+             g, k_norm, PP, wind, noise_std, keys, every, n_out, LOG, LX, LU, status, last,
+             njumps):
         full = LX.shape[1] > 0
+        nx = X0.shape[1]
         for i in prange(X0.shape[0]):
             x = X0[i].copy()
+            u7 = np.empty(7)
+            fr = np.empty(4)
             Pi = P[par_of[i]]
             delta = Pi[_I_DELTA]
             mem = np.zeros(N_MEM)
@@ -132,7 +162,7 @@ def _batch_loop(step, log_row):
             row = np.empty(N_LOG)
             st, lst = STATUS_OK, n
             for k in range(n + 1):
-                _measure(x, k, noise_std, keys[i], y)
+                _measure(x[:N_STATE], k, noise_std, keys[i], y)
                 r[:] = R[ref_of[i], k]
                 s, _ = step(y, r, k * dt, mem, Pi, delta, rule_code, max_jumps, out, other,
                             mem_out)
@@ -143,6 +173,7 @@ def _batch_loop(step, log_row):
                 mem[:] = mem_out
                 if full or k % every == 0:
                     log_row(y, app, Pi[_I_MP], mem[1], row)
+                    row[_ROTOR_LIMIT] = _rotor_limit(app, PP, fr) if realistic else np.nan
                 if full:
                     LX[i, k] = x
                     LU[i, k, 0:4] = app[0:4]
@@ -154,10 +185,17 @@ def _batch_loop(step, log_row):
                     break
                 if k == n:
                     break
-                x = _rk4_kernel(x, app[0], app[1], app[2], app[3], dt, substeps, m, J, J_inv,
-                                g, k_norm)
+                if realistic:
+                    for c in range(4):
+                        u7[c] = app[c]
+                    for c in range(3):
+                        u7[4 + c] = wind[c]
+                    x = _rl_rk4_kernel(x, u7, dt, substeps, PP, J, J_inv)
+                else:
+                    x = _rk4_kernel(x, app[0], app[1], app[2], app[3], dt, substeps, m, J,
+                                    J_inv, g, k_norm)
                 finite = True
-                for c in range(N_STATE):
+                for c in range(nx):
                     finite = finite and np.isfinite(x[c])
                 if not finite:
                     st, lst = STATUS_DIVERGED, k
@@ -170,11 +208,26 @@ def _batch_loop(step, log_row):
 
 
 @cache
-def batch_kernel(step, log_row=_log_row):
+def batch_kernel(step, log_row=_log_row, realistic: bool = False):
     """The compiled ``prange`` batch loop around the step kernel ``step`` and the log-row
-    function ``log_row`` (compiled once per process and pair; the loop's source is
-    :func:`_batch_loop`; ``out``/``other`` are sized by the loop's ``n_out`` argument)."""
-    return njit(parallel=True, error_model="numpy")(_batch_loop(step, log_row))
+    function ``log_row`` (compiled once per process and triple; the loop's source is
+    :func:`_batch_loop`; ``out``/``other`` are sized by the loop's ``n_out`` argument).
+
+    Parameters
+    ----------
+    step : numba dispatcher
+        Step kernel (signature of :func:`~mrpquad_ctrl.hybrid.hybrid_step_kernel`).
+    log_row : numba dispatcher
+        Log-row function of the controller.
+    realistic : bool
+        The realistic plant (:mod:`mrpquad_models.realistic`) instead of the rigid body.
+
+    Returns
+    -------
+    numba dispatcher
+        The compiled loop.
+    """
+    return njit(parallel=True, error_model="numpy")(_batch_loop(step, log_row, realistic))
 
 
 class BatchController(NamedTuple):
@@ -306,7 +359,7 @@ class BatchResult:
     log_every : int
     controller : str
     x, u : arrays or None
-        With ``full_log``: plant state (N, n+1, 13) and applied ``T, tau, h`` (N, n+1, 5) at
+        With ``full_log``: plant state (N, n+1, 13 or 17) and applied ``T, tau, h`` (N, n+1, 5) at
         every sample (NaN after the stop).
     extra : dict
         Free-form additions of a caller (empty by default).
@@ -370,14 +423,16 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
                    params: ControllerParams | list[ControllerParams] | None = None,
                    dt: float = 0.01, substeps: int = 10, controller: str = "mrp_hybrid",
                    h0=None, max_jumps: int = 100, log_every: int = 1, full_log: bool = False,
-                   plant: PlantParams | None = None, noise_std=None,
-                   noise_keys=None) -> BatchResult:
+                   plant: PlantParams | RotorcraftParams | None = None, noise_std=None,
+                   noise_keys=None, wind=None) -> BatchResult:
     """Simulate N sampled-data closed-loop runs together (compiled, parallel over runs).
 
     Parameters
     ----------
-    X0 : (N, 13) array_like
-        Initial plant states (unit quaternions).
+    X0 : (N, 13) or (N, 17) array_like
+        Initial plant states (unit quaternions): 13 for the rigid body, 17 (the rigid body's
+        13 and the rotor speeds, rad/s; :func:`mrpquad_models.realistic_initial_state`) for
+        the realistic plant.
     trajectory : Trajectory, optional
         Reference shared by every run; sampled once (:meth:`Trajectory.sample_many`).
     t_final : float
@@ -402,13 +457,18 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     full_log : bool
         Also keep the full state and commands at every sample (memory: ~150 B per sample
         and run).
-    plant : PlantParams, optional
-        Plant of every run (default :class:`PlantParams`, the paper's vehicle).
+    plant : PlantParams or RotorcraftParams, optional
+        Plant of every run: the rigid body of eq (6) (default :class:`PlantParams`, the
+        paper's vehicle) or the realistic plant of :mod:`mrpquad_models.realistic` (rotor
+        lag and limits, mixer, drag), each run equal to :func:`mrpquad_ctrl.simulate_sampled`
+        on :func:`mrpquad_models.realistic_iosys` of the same parameters.
     noise_std : (13,) array_like, optional
         Standard deviation of additive measurement noise per state component.
     noise_keys : (N,) uint64 array, optional
         Per-run noise keys (required with ``noise_std``); the noise of run i is a pure
         function of ``noise_keys[i]`` and the sample index.
+    wind : (3,) array_like, optional
+        Steady wind (m/s, inertial) of the realistic plant (default none).
 
     Returns
     -------
@@ -419,9 +479,19 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     StateError
         Bad initial states. ParameterError for bad options.
     """
+    plant = PlantParams() if plant is None else plant
+    realistic = isinstance(plant, RotorcraftParams)
+    if not (realistic or isinstance(plant, PlantParams)):
+        raise ParameterError(f"plant must be a PlantParams (rigid body) or RotorcraftParams "
+                             f"(realistic plant), got {type(plant).__name__}")
+    nx = N_REALISTIC_STATE if realistic else N_STATE
     X = np.ascontiguousarray(np.asarray(X0, dtype=float))
-    if X.ndim != 2 or X.shape[1] != N_STATE or X.shape[0] == 0:
-        raise StateError(f"X0 must have shape (N, {N_STATE}) with N >= 1, got {X.shape}")
+    if X.ndim != 2 or X.shape[1] != nx or X.shape[0] == 0:
+        raise StateError(f"X0 must have shape (N, {nx}) with N >= 1 for the "
+                         f"{'realistic plant' if realistic else 'rigid body'}, got {X.shape}")
+    if realistic and not np.all(np.isfinite(X[:, N_STATE:])):
+        i = int(np.flatnonzero(~np.all(np.isfinite(X[:, N_STATE:]), axis=1))[0])
+        raise StateError(f"the rotor speeds of run {i} are not finite: {X[i, N_STATE:]}")
     N = X.shape[0]
     t_final = _check_time("t_final", t_final)
     dt = _check_time("dt", dt)
@@ -460,14 +530,25 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
         ref_of = np.asarray(ref_index, dtype=np.int64)
     if ref_of.shape != (N,) or ref_of.min() < 0 or ref_of.max() >= R.shape[0]:
         raise ParameterError(f"ref_index must be {N} indices into the {R.shape[0]} references")
-    code, i = _input_status(X, R[ref_of, 0], 1e-6)
+    code, i = _input_status(np.ascontiguousarray(X[:, :N_STATE]), R[ref_of, 0], 1e-6)
     if code:
         raise StateError(f"initial state or reference of run {i} is not valid (non-finite "
                          f"or non-unit quaternion): x0 = {X[i]}")
     H0 = np.zeros(N) if h0 is None else np.broadcast_to(np.asarray(h0, float), (N,)).copy()
     if not np.all(np.isin(H0, (-1.0, 0.0, 1.0))):
         raise StateError("h0 must be None, +1 or -1")
-    plant = PlantParams() if plant is None else plant
+    if realistic:
+        PP = plant.as_vector()
+        J, J_inv = plant.J, plant.J_inv
+        m, g, k_norm = plant.mass, plant.g, plant.k_norm
+    else:
+        PP = np.zeros(N_PVEC)
+        J, J_inv, m, g, k_norm = plant.J, plant.J_inv, plant.m, plant.g, plant.k_norm
+    W = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
+    if W.shape != (3,) or not np.all(np.isfinite(W)):
+        raise ParameterError(f"wind must be 3 finite values (m/s), got {wind!r}")
+    if wind is not None and not realistic:
+        raise ParameterError("wind acts on the realistic plant only (plant=RotorcraftParams)")
     ns = np.zeros(N_STATE) if noise_std is None else np.asarray(noise_std, dtype=float)
     if ns.shape != (N_STATE,) or not np.all(ns >= 0.0):
         raise ParameterError(f"noise_std must be {N_STATE} values >= 0")
@@ -481,17 +562,17 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
             raise ParameterError(f"noise_keys must have shape ({N},)")
     K = n // log_every + 1
     LOG = np.full((N, K, N_LOG), np.nan)
-    LX = np.full((N, n + 1 if full_log else 0, N_STATE), np.nan)
+    LX = np.full((N, n + 1 if full_log else 0, nx), np.nan)
     LU = np.full((N, n + 1 if full_log else 0, 5), np.nan)
     status = np.empty(N, np.int64)
     last = np.empty(N, np.int64)
     njumps = np.empty(N)
     assert P.shape[1] >= N_PARAM
     with _BATCH_LOCK:
-        batch_kernel(spec.step, spec.log_row)(
-            X, R, ref_of, P, par_of, RULE_CODES[rule], H0, max_jumps, n, dt, substeps, plant.m,
-            plant.J, plant.J_inv, plant.g, plant.k_norm, ns, keys, log_every, spec.n_out, LOG,
-            LX, LU, status, last, njumps)
+        batch_kernel(spec.step, spec.log_row, realistic)(
+            X, R, ref_of, P, par_of, RULE_CODES[rule], H0, max_jumps, n, dt, substeps,
+            float(m), J, J_inv, float(g), float(k_norm), PP, W, ns, keys, log_every,
+            spec.n_out, LOG, LX, LU, status, last, njumps)
     return BatchResult(ts[::log_every], LOG, status, last, njumps.astype(np.int64), dt,
                        log_every, controller, LX if full_log else None,
                        LU if full_log else None)

@@ -140,24 +140,20 @@ def _runs_metrics(results, params, t_final: float, dt: float) -> dict[str, np.nd
     return {k: np.array(v) for k, v in cols.items()}
 
 
-def _run_one_path(sc: Scenario, controller: str, X0: np.ndarray, t_final: float,
-                  dt: float, substeps: int) -> dict[str, np.ndarray]:
-    """Runs of a scenario whose plant is not the compiled rigid body: one
-    :func:`~mrpquad_ctrl.simulate_sampled` each (the realistic plants)."""
-    from mrpquad_models import RotorcraftParams, realistic_iosys
+def _run_realistic(sc: Scenario, controller: str, X0: np.ndarray, keys: np.ndarray,
+                   t_final: float, dt: float, substeps: int, log_every: int
+                   ) -> dict[str, np.ndarray]:
+    """Runs of a scenario on a realistic plant: the compiled batch with that plant (each run
+    equal to :func:`~mrpquad_ctrl.simulate_sampled` on it), rotors starting at hover speed."""
+    from mrpquad_models import RotorcraftParams
     from mrpquad_models.realistic import realistic_initial_state
 
-    from ..iosys import closed_loop_iosys
-    from ..simulate import simulate_sampled
-
-    if controller != "mrp_hybrid":
-        raise ParameterError(f"scenario {sc.name!r} (plant {sc.plant}) runs the one-run path, "
-                             f"which has only the controller mrp_hybrid, not {controller!r}")
     rp = RotorcraftParams.from_vehicle(sc.vehicle)
-    cl = closed_loop_iosys(sc.trajectory, sc.params, plant=realistic_iosys(rp))
-    results = [simulate_sampled(cl, realistic_initial_state(x0, rp), t_final, dt=dt,
-                                substeps=substeps) for x0 in X0]
-    return _runs_metrics(results, sc.params, t_final, dt)
+    X = np.array([realistic_initial_state(x0, rp) for x0 in X0])
+    res = simulate_batch(X, sc.trajectory, t_final=t_final, params=sc.params, dt=dt,
+                         substeps=substeps, controller=controller, log_every=log_every,
+                         h0=sc.mrp_set, plant=rp, noise_std=sc.noise_std, noise_keys=keys)
+    return batch_metrics(res)
 
 
 def check_continuous(sc: Scenario, controller: str) -> None:
@@ -235,7 +231,7 @@ def run_chunk(scenario: Scenario, controller: str, X0: np.ndarray, keys: np.ndar
         check_continuous(sc, controller)
         return _run_continuous(sc, X0, t_final, dt)
     if sc.vehicle is not None:
-        return _run_one_path(sc, controller, X0, t_final, dt, substeps)
+        return _run_realistic(sc, controller, X0, keys, t_final, dt, substeps, log_every)
     res = simulate_batch(X0, sc.trajectory, t_final=t_final, params=sc.params, dt=dt,
                          substeps=substeps, controller=controller, log_every=log_every,
                          h0=sc.mrp_set, noise_std=sc.noise_std, noise_keys=keys)

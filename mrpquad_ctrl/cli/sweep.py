@@ -30,9 +30,10 @@ MEMORY_SHARE = 0.5
 SCHEDULER_TIMEOUT_S = 10.0
 
 #: Measured cost of one run for one 10 ms step (seconds on one core, bytes logged), by
-#: simulation path: the batch simulator of the rigid-body plant, the one-run path of a
-#: realistic plant, the continuous hybrid simulator (:mod:`mrpquad_ctrl.campaigns`).
-_STEP_COST = {"batch": (6.5e-5, 130.0), "realistic": (5.5e-4, 2100.0),
+#: simulation path: the batch simulator of the rigid-body plant, the same batch with a
+#: realistic plant (2.3-2.7x the rigid batch, ``benchmarks/bench_campaign.py``), the
+#: continuous hybrid simulator (:mod:`mrpquad_ctrl.campaigns`).
+_STEP_COST = {"batch": (6.5e-5, 130.0), "realistic": (1.8e-4, 140.0),
               "continuous": (1.8e-4, 2100.0)}
 #: Time (s) and memory (bytes) per run outside the simulation: its seed, initial state and
 #: metrics (drawing 1e5 initial states takes about 18 s).
@@ -117,7 +118,7 @@ def campaign_estimate(path: str, runs: int, controllers: int, t_final: float,
     Parameters
     ----------
     path : {"batch", "realistic", "continuous"}
-        The simulation path (rigid-body batch, realistic one-run, continuous hybrid).
+        The simulation path (rigid-body batch, realistic-plant batch, continuous hybrid).
     runs, controllers : int
         Runs per controller and the number of controllers.
     t_final : float
