@@ -5,9 +5,10 @@ The plant of eq (6) (:mod:`mrpquad_models.quadrotor`) is ported line by line to 
 
 ``quadrotor_model.c/.h``
     the equations (right-hand side, fixed-step RK4, output normalisation), no FMI;
-``fmi2_glue.c``, ``config.h``
-    the FMI 2.0 interface (state machine, variable access, FMU state, logging) and the value
-    references;
+``config.h``, ``plant_binding.h``
+    the value references, names and start values, and the binding of a fixed-step plant to
+    the FMI glue shared by every C FMU of mrpquad (``fmi_glue/fmi2_glue.c`` with
+    ``fmi_glue.h`` and ``fmi_model.h``: state machine, variable access, FMU state, logging);
 ``modelDescription.xml``, ``buildDescription.xml``
     templates; ``@MODEL_IDENTIFIER@`` and ``@GUID@`` (from ``config.h``) are substituted here.
 
@@ -55,6 +56,9 @@ from mrpquad_ctrl.errors import FmuBuildError
 
 __all__ = [
     "CFLAGS",
+    "FMI_GLUE_DIR",
+    "GLUE_HEADERS",
+    "GLUE_SOURCES",
     "HEADER_FILES",
     "PLANT_FMU_DIR",
     "SOURCE_FILES",
@@ -69,15 +73,22 @@ __all__ = [
     "plant_fmu_guid",
     "python_variable_name",
     "render_model_description",
+    "source_path",
     "write_fmu_archive",
 ]
 
 #: Directory of the plant FMU sources and templates (package data of ``mrpquad_models``).
 PLANT_FMU_DIR = Path(__file__).resolve().parent / "plant_fmu"
+#: Directory of the FMI glue shared by every C FMU of mrpquad (package data of
+#: ``mrpquad_models``): ``fmi2_glue.c``, ``fmi3_glue.c`` and their headers.
+FMI_GLUE_DIR = Path(__file__).resolve().parent / "fmi_glue"
+#: The glue's translation unit per FMI version, and its headers.
+GLUE_SOURCES = {2: "fmi2_glue.c", 3: "fmi3_glue.c"}
+GLUE_HEADERS = ("fmi_model.h", "fmi_glue.h")
 #: C translation units of the FMU, in build order.
 SOURCE_FILES = ("quadrotor_model.c", "fmi2_glue.c")
 #: Headers shipped with the sources (the FMI 2.0 standard headers come from the importer).
-HEADER_FILES = ("quadrotor_model.h", "config.h")
+HEADER_FILES = ("quadrotor_model.h", "config.h", "plant_binding.h", *GLUE_HEADERS)
 #: Compiler flags. ``-ffp-contract=off`` and no ``-ffast-math`` keep the floating-point results
 #: equal to the Python/numba reference; ``-fvisibility=hidden`` exports only the fmi2 functions.
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared",
@@ -95,6 +106,13 @@ def plant_fmu_guid() -> str:
     if match is None:
         raise FmuBuildError(f"MODEL_GUID not found in {PLANT_FMU_DIR / 'config.h'}")
     return match.group(1)
+
+
+def source_path(name: str) -> Path:
+    """Where the plant FMU's C file ``name`` lives: the shared glue or ``plant_fmu/``."""
+    if name in GLUE_HEADERS or name in GLUE_SOURCES.values():
+        return FMI_GLUE_DIR / name
+    return PLANT_FMU_DIR / name
 
 
 def fmi2_header_dir() -> Path:
@@ -268,7 +286,7 @@ def build_plant_fmu(out_dir, name: str = "QuadrotorPlant", *, cc: str | None = N
     model_description = render_model_description(name)
     build_description = (PLANT_FMU_DIR / "buildDescription.xml").read_text(
         encoding="utf-8").replace("@MODEL_IDENTIFIER@", name)
-    files = {f: PLANT_FMU_DIR / f for f in SOURCE_FILES + HEADER_FILES}
+    files = {f: source_path(f) for f in SOURCE_FILES + HEADER_FILES}
     return package_fmu(out_dir, name, files, SOURCE_FILES, model_description,
                        build_description, cc=cc, extra_cflags=extra_cflags)
 

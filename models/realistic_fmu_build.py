@@ -5,7 +5,8 @@ Co-Simulation, noise off. Sources (package data of ``mrpquad_models``)::
     realistic_fmu/realistic_model.c/.h   the equations (port of the numba kernels)
     realistic_fmu/config.h               value references and the binding for the glue
     plant_fmu/quadrotor_model.c/.h       the rigid body of eq (6), shared with the plant FMU
-    plant_fmu/fmi2_glue.c                the shared FMI 2.0 glue
+    plant_fmu/plant_binding.h            the fixed-step plant binding, shared with the plant FMU
+    fmi_glue/fmi2_glue.c, *.h            the FMI 2.0 glue shared by every C FMU of mrpquad
 
 The model description is generated here from :data:`VARIABLES` (one table: names, value
 references, causality, start values, units), so it cannot drift from ``config.h`` unnoticed
@@ -33,7 +34,13 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from . import fmu_build
-from .fmu_build import PLANT_FMU_DIR, FmuBuildError, package_fmu
+from .fmu_build import (
+    FMI_GLUE_DIR,
+    GLUE_HEADERS,
+    PLANT_FMU_DIR,
+    FmuBuildError,
+    package_fmu,
+)
 from .realistic import RotorcraftParams
 
 __all__ = [
@@ -55,7 +62,8 @@ INPUT_MAX_ABS = (1e6, 1e6, 1e6, 1e6, 1e3, 1e3, 1e3)
 
 SOURCE_FILES = ("quadrotor_model.c", "realistic_model.c", "fmi2_glue.c")
 _FILES = {"quadrotor_model.c": PLANT_FMU_DIR, "quadrotor_model.h": PLANT_FMU_DIR,
-          "fmi2_glue.c": PLANT_FMU_DIR, "realistic_model.c": REALISTIC_FMU_DIR,
+          "plant_binding.h": PLANT_FMU_DIR, "fmi2_glue.c": FMI_GLUE_DIR,
+          **{h: FMI_GLUE_DIR for h in GLUE_HEADERS}, "realistic_model.c": REALISTIC_FMU_DIR,
           "realistic_model.h": REALISTIC_FMU_DIR, "config.h": REALISTIC_FMU_DIR}
 
 
@@ -171,6 +179,7 @@ def render_realistic_model_description(name: str = "RealisticPlant") -> str:
              '  variableNamingConvention="structured" numberOfEventIndicators="0">',
              (f'  <CoSimulation modelIdentifier="{name}" '
              'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
+             'canNotUseMemoryManagementFunctions="true" '
              'maxOutputDerivativeOrder="0" canGetAndSetFMUstate="true" '
              'canSerializeFMUstate="true" providesDirectionalDerivative="false">'),
              '    <SourceFiles>', *[f'      <File name="{f}"/>' for f in SOURCE_FILES],

@@ -406,10 +406,17 @@ _PLANT = _HOST + textwrap.dedent(r"""
         f2.freeInstance()
         return b
 
-    def crafted(mutate):
+    def checksum(b):  # FNV-1a 64 of the snapshot after the 24-byte header (fmi_glue.h)
+        h = 1469598103934665603
+        for x in bytes(b[24:]):
+            h = ((h ^ x) * 1099511628211) % 2**64
+        struct.pack_into("<Q", b, 16, h)
+
+    def crafted(mutate):  # a valid checksum, so the content checks behind it are reached
         def fn(f):
             b = marked_state(f)
             mutate(b)
+            checksum(b)
             try:
                 s = f.deSerializeFMUstate(bytes(b))
             except FMICallException as e:
@@ -430,7 +437,17 @@ _PLANT = _HOST + textwrap.dedent(r"""
         return m
 
     def put_mode(b):
-        struct.pack_into("<i", b, 16, 77)  # ModelData.mode follows the 16-byte header
+        struct.pack_into("<i", b, 28, 77)  # GlueSnapshot.state: header (24 bytes), magic
+
+    def deserialize_flipped(f):  # one bit of the parameters flipped, checksum not updated
+        b = marked_state(f)
+        i = b.index(struct.pack("<d", 0.4567))
+        b[i] ^= 1
+        try:
+            f.deSerializeFMUstate(bytes(b))
+        except FMICallException as e:
+            return e.status
+        return 0
 
     def deserialize(data):
         def fn(f):
@@ -472,6 +489,7 @@ _PLANT = _HOST + textwrap.dedent(r"""
         "deserialize_null": call(raw("fmi2DeSerializeFMUstate", None, 10, None)),
         "deserialize_random": call(deserialize(random.Random(8).randbytes(97))),
         "deserialize_wrong_tag": call(crafted(lambda b: b.__setitem__(0, ord("X")))),
+        "deserialize_bad_checksum": call(deserialize_flipped),
         "deserialize_substeps": call(crafted(put_int(12345, 2**31 - 1))),
         "deserialize_m": call(crafted(put_double(0.4567, -1.0))),
         "deserialize_mode": call(crafted(put_mode)),
@@ -485,8 +503,11 @@ _PLANT = _HOST + textwrap.dedent(r"""
         if f is None:
             return None
         sts = [status(f.doStep, 0.0, 0.01)]
-        moved = f.getReal(STATES) != [0.0] * len(STATES)
-        f.terminate()
+        try:  # fmi2GetReal before initialization is refused (step_before_init)
+            moved = f.getReal(STATES) != [0.0] * len(STATES)
+        except FMICallException:
+            moved = None
+        status(f.terminate)  # refused (logged) if the case left the instance terminated
         f.freeInstance()
         return [sts, moved]
 
@@ -515,9 +536,9 @@ PLANT_CASES = {
     "step_before_init": ("calls", 3, f"fmi2DoStep {_NOT_IN_STATE} instantiated", None),
     "set_output": ("calls", 3, "value reference 0 is calculated", 0),
     "set_fixed_after_init": ("calls", 3, "value reference 34 is a fixed parameter", 0),
-    "set_substeps_after_init": ("calls", 3, "substeps is a fixed parameter", 0),
+    "set_substeps_after_init": ("calls", 3, 'fixed parameter (variable "substeps")', 0),
     "get_real_unknown": ("calls", 3, "fmi2GetReal: unknown value reference 999", 0),
-    "get_integer_real_vr": ("calls", 3, "fmi2GetInteger: unknown value reference 34", 0),
+    "get_integer_real_vr": ("calls", 3, "fmi2GetInteger: value reference 34 is not of", 0),
     "get_boolean": ("calls", 3, "fmi2GetBoolean: the model has no variables of this type", 0),
     "set_string": ("calls", 3, "fmi2SetString: the model has no variables of this type", 0),
     "get_real_null": ("calls", 3, "fmi2GetReal: NULL argument", 0),
@@ -525,11 +546,12 @@ PLANT_CASES = {
     "deserialize_null": ("calls", 3, "fmi2DeSerializeFMUstate: NULL argument", 0),
     "deserialize_random": ("calls", 3, "fmi2DeSerializeFMUstate: wrong size 97", 0),
     "deserialize_wrong_tag": ("calls", 3, "not a serialized state of this FMU version", 0),
+    "deserialize_bad_checksum": ("calls", 3, "checksum mismatch", 0),
     "deserialize_substeps": ("calls", 3, "substeps must be in 1 .. 100000, got 2147483647", 0),
     "deserialize_m": ("calls", 3, "corrupt state: parameter m (mass) must be > 0", 0),
     "deserialize_mode": ("calls", 3, "corrupt state: unknown mode 77", 0),
     "deserialize_valid": ("calls", ["deserialized", 0], None, 0),
-    "terminate_twice_and_after": ("life", [0, 0, 0, 3], f"fmi2DoStep {_NOT_IN_STATE} terminated",
+    "terminate_twice_and_after": ("life", [0, 3, 0, 3], f"fmi2DoStep {_NOT_IN_STATE} terminated",
                                   None),
     "double_free": ("life", 0, None, None),
     "wrong_guid": ("life", "refused", "fmi2Instantiate: wrong GUID {00000000-", None),

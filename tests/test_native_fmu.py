@@ -467,7 +467,8 @@ def test_bad_call_catalogue(native_dir):
     expect("nonunit_q", discard, "|q| = 1.1")
     for key in ("nan_input", "inf_reference", "zero_q", "nonunit_q"):
         expect(key + "_after", ok)
-    assert out["step_size"][0] == [discard] * 3
+    # a step size <= 0 or a non-finite time is a caller error (as the Reference-FMUs)
+    assert out["step_size"][0] == [error] * 3 and "step size" in out["step_size"][1][0]
     expect("step_back", error, "time cannot go backwards")
     expect("tunable_invalid", discard, "k_v")
     expect("tunable_fixed", ok)

@@ -6,6 +6,9 @@ the same table as the pythonfmu FMU, with the GUID of the generated C),
 layer, the FMI glue, the generated law and ``buildDescription.xml``), so it is also a source
 FMU that ``python -m fmpy compile`` rebuilds without extra compiler options.
 
+The FMI glue (``fmi2_glue.c`` or ``fmi3_glue.c``, with ``fmi_glue.h`` and ``fmi_model.h``)
+is the one every C FMU of mrpquad uses, package data of ``mrpquad_models``
+(:data:`mrpquad_models.fmu_build.FMI_GLUE_DIR`); ``config.h`` binds the model layer to it.
 ``fmi_version=3`` compiles the same model layer and generated law with ``fmi3_glue.c``
 instead of ``fmi2_glue.c`` and writes the FMI 3.0 description of :mod:`.fmi3` (array
 variables ``p``, ``v``, ``q``, ``w``, the reference blocks and ``tau``).
@@ -22,6 +25,9 @@ from xml.etree.ElementTree import SubElement, indent, tostring
 
 from mrpquad_ctrl.fmi import MODEL_NAME, fmi2_model_description
 from mrpquad_models.fmu_build import (
+    FMI_GLUE_DIR,
+    GLUE_HEADERS,
+    GLUE_SOURCES,
     FmuBuildError,
     compile_shared_library,
     write_fmu_archive,
@@ -32,12 +38,14 @@ __all__ = ["HEADER_FILES", "LOG_CATEGORIES", "NATIVE_DIR", "SOURCE_FILES",
 
 #: Folder of the native FMU's sources.
 NATIVE_DIR = Path(__file__).resolve().parent
-#: Translation units (FMI 2; FMI 3 uses fmi3_glue.c), relative to :data:`NATIVE_DIR`.
+#: Translation units (FMI 2; FMI 3 uses fmi3_glue.c): the model layer, the FMI glue shared
+#: with the plant FMUs (:data:`mrpquad_models.fmu_build.FMI_GLUE_DIR`), the generated law.
 SOURCE_FILES = ("model.c", "fmi2_glue.c", "generated/mrpq_law.c")
-GLUE = {2: "fmi2_glue.c", 3: "fmi3_glue.c"}
-#: Headers shipped with the sources.
-HEADER_FILES = ("model.h", "generated/mrpq_law.h", "generated/mrpq_interface.h")
-#: Log categories of the FMU (fmi2_glue.c).
+GLUE = GLUE_SOURCES
+#: Headers shipped with the sources (``config.h`` binds the model layer to the glue).
+HEADER_FILES = ("model.h", "config.h", "generated/mrpq_law.h", "generated/mrpq_interface.h",
+                *GLUE_HEADERS)
+#: Log categories of the FMU (the shared glue's, fmi_glue.h).
 LOG_CATEGORIES = {
     "logStatusWarning": "warnings (e.g. the initialization preview could not be computed)",
     "logStatusDiscard": "discarded steps (NaN/inf or non-unit quaternion inputs, invalid "
@@ -46,6 +54,13 @@ LOG_CATEGORIES = {
     "logStatusFatal": "fatal errors (never issued)",
     "logAll": "debug messages",
 }
+
+
+def _source_path(name: str) -> Path:
+    """The shared glue's files come from mrpquad_models, the rest from :data:`NATIVE_DIR`."""
+    if name in GLUE_HEADERS or name in GLUE_SOURCES.values():
+        return FMI_GLUE_DIR / name
+    return NATIVE_DIR / name
 
 
 def native_guid() -> str:
@@ -125,7 +140,7 @@ def build_native_controller_fmu(out_path: str | Path, fmi_version: int = 2, *,
         (root / "sources").mkdir()
         (root / lib).parent.mkdir(parents=True)
         for f in sources + HEADER_FILES:
-            shutil.copyfile(NATIVE_DIR / f, root / "sources" / Path(f).name)
+            shutil.copyfile(_source_path(f), root / "sources" / Path(f).name)
         (root / "sources" / "buildDescription.xml").write_text(
             (NATIVE_DIR / "buildDescription.xml").read_text(encoding="utf-8")
             .replace("@GLUE@", GLUE[fmi_version]).replace("@FMI_VERSION@", f"{fmi_version}.0"),

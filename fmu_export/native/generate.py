@@ -18,7 +18,8 @@ scalars they get):
 ``casadi.CodeGenerator`` writes them as self-contained C (no CasADi runtime). The interface
 header ``mrpq_interface.h`` (value-reference enum, variable table, parameter layout, GUID) is
 generated from :data:`mrpquad_ctrl.fmi.VARIABLES`. Only the sign lift of the quaternions (a
-4-term dot product) and the FMI state machine are plain C (``model.c``, ``fmi2_glue.c``).
+4-term dot product) and the FMI state machine are plain C (``model.c``, and the glue shared
+by every C FMU, ``mrpquad_models/fmi_glue/``).
 
 Regenerate the committed files in ``generated/``::
 

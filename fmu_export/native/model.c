@@ -32,6 +32,7 @@ void mrpq_defaults(MrpqData *d) {
         }
     }
     d->params_dirty = 1;
+    d->preview_stale = 1;
     mrpq_hover_output(d);
 }
 
@@ -271,279 +272,55 @@ int mrpq_sample(MrpqData *d, double t, int commit, char *msg, size_t len) {
     return MRPQ_OK;
 }
 
-static int check_data(const MrpqData *d, char *msg, size_t len) {
+int mrpq_check_data(MrpqData *d, char *msg, size_t len) {
     if (d->h < -1 || d->h > 1 || d->n_jumps < 0 || (d->have_prev & ~1) ||
-        (d->have_output & ~1) || (d->params_dirty & ~1) || (d->rule_paper & ~1)) {
+        (d->have_output & ~1) || (d->params_dirty & ~1) || (d->rule_paper & ~1) ||
+        (d->preview_stale & ~1)) {
         snprintf(msg, len, "hybrid memory out of range (mrp_set %d, n_jumps %d)", d->h,
                  d->n_jumps);
         return 0;
     }
-    if (!all_finite(d->q_prev, 4) || !all_finite(d->qr_prev, 4) || !isfinite(d->start_time) ||
-        !isfinite(d->time) || !all_finite(d->z, MRPQ_N_Z) || !all_finite(d->dz, MRPQ_N_Z) ||
-        !isfinite(d->t_prev)) {
-        snprintf(msg, len, "previous quaternions or start time not finite");
+    if (!all_finite(d->q_prev, 4) || !all_finite(d->qr_prev, 4) || !all_finite(d->z, MRPQ_N_Z)
+        || !all_finite(d->dz, MRPQ_N_Z) || !isfinite(d->t_prev)) {
+        snprintf(msg, len, "previous quaternions, integral states or sample time not finite");
         return 0;
     }
+    d->params_dirty = 1; /* revalidated at the next sample */
     return 1;
 }
 
-/* ------------------------------------------------------------- shared by the FMI glue */
-const char *mrpq_state_name(int state) {
-    switch (state) {
-    case MRPQ_ST_INSTANTIATED: return "instantiated";
-    case MRPQ_ST_INIT: return "initialization mode";
-    case MRPQ_ST_STEP: return "step mode";
-    case MRPQ_ST_TERMINATED: return "terminated";
-    default: return "invalid";
-    }
-}
-
-static const char *const CATEGORIES[MRPQ_N_CATEGORIES] = {
-    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"};
-
-const char *mrpq_category(int status) {
-    return status >= 1 && status <= 4 ? CATEGORIES[status - 1] : CATEGORIES[4];
-}
-
-int mrpq_category_mask(size_t n, const char *const names[], unsigned *mask, char *msg,
-                       size_t len) {
-    size_t i;
-    int k;
-    *mask = n ? 0u : MRPQ_ALL_CATEGORIES;
-    if (n > 0 && !names) {
-        snprintf(msg, len, "the categories array is NULL");
-        return 1;
-    }
-    for (i = 0; i < n; i++) {
-        for (k = 0; k < MRPQ_N_CATEGORIES; k++) {
-            if (names[i] && strcmp(names[i], CATEGORIES[k]) == 0) break;
-        }
-        if (k == MRPQ_N_CATEGORIES) {
-            snprintf(msg, len, "unknown log category \"%s\"", names[i] ? names[i] : "(null)");
-            return 1;
-        }
-        *mask |= 1u << k;
-    }
-    return 0;
-}
-
-void mrpq_instance_reset(MrpqSnapshot *s) {
-    s->magic = MRPQ_MAGIC_INSTANCE;
-    s->state = MRPQ_ST_INSTANTIATED;
-    s->preview_stale = 1;
-    mrpq_defaults(&s->d);
-}
-
-int mrpq_exit_initialization(MrpqSnapshot *s, char *msg, size_t len, char *warn,
-                             size_t wlen) {
-    warn[0] = '\0';
-    if (mrpq_validate(&s->d, msg, len) != 0) return 1;
-    s->preview_stale = 1;
-    mrpq_preview(s, warn, wlen);
-    s->state = MRPQ_ST_STEP;
-    return 0;
-}
-
-int mrpq_do_step(MrpqSnapshot *s, double t, double dt, char *msg, size_t len) {
+int mrpq_exit_initialization(MrpqData *d, double start_time, char *msg, size_t len) {
     char why[512];
-    if (!(isfinite(t) && isfinite(dt) && dt > 0.0)) {
-        snprintf(msg, len, "doStep discarded: communication step size must be a finite "
-                 "number > 0 at a finite time, got t = %g, h = %g", t, dt);
-        return 1;
-    }
-    if (t < s->d.time - 1e-9 * fmax(1.0, fabs(s->d.time))) {
-        snprintf(msg, len, "doStep at t = %.9g s refused: a step must start at the last "
-                 "communication point t = %.9g s (time cannot go backwards; restore an FMU "
-                 "state to repeat a step)", t, s->d.time);
+    if (mrpq_validate(d, why, sizeof(why)) != 0) {
+        snprintf(msg, len, "invalid parameters: %s (the instance stays in initialization "
+                 "mode)", why);
         return 2;
     }
-    if (mrpq_sample(&s->d, t, 1, why, sizeof(why)) != MRPQ_OK) {
+    d->preview_stale = 1;
+    return mrpq_preview(d, start_time, msg, len);
+}
+
+int mrpq_do_step(MrpqData *d, double t, char *msg, size_t len) {
+    char why[512];
+    if (mrpq_sample(d, t, 1, why, sizeof(why)) != MRPQ_OK) {
         snprintf(msg, len, "doStep at t = %.6g s discarded: %s (outputs and memory "
                  "unchanged)", t, why);
         return 1;
     }
-    s->d.time = t + dt;
     return 0;
 }
 
-int mrpq_preview(MrpqSnapshot *s, char *msg, size_t len) {
+int mrpq_preview(MrpqData *d, double start_time, char *msg, size_t len) {
     char why[512];
-    if (s->state != MRPQ_ST_INIT || !s->preview_stale) return 0;
-    s->preview_stale = 0;
-    if (mrpq_sample(&s->d, s->d.start_time, 0, why, sizeof(why)) == MRPQ_OK) return 0;
-    if (!s->d.have_output) mrpq_hover_output(&s->d);
+    if (!d->preview_stale) return 0;
+    d->preview_stale = 0;
+    if (mrpq_sample(d, start_time, 0, why, sizeof(why)) == MRPQ_OK) return 0;
+    if (!d->have_output) mrpq_hover_output(d);
     snprintf(msg, len, "initial outputs not computed: %s", why);
     return 1;
 }
 
-int mrpq_check_access(const MrpqSnapshot *s, const char *fn, unsigned vr, int is_integer,
-                      int set, char *msg, size_t len) {
-    if (vr >= MRPQ_N_VARS) {
-        snprintf(msg, len, "%s: value reference %u does not exist", fn, vr);
-        return 0;
-    }
-    if (MRPQ_VARS[vr].is_integer != is_integer) {
-        snprintf(msg, len, "%s: variable \"%s\" is not of this type (it is %s)", fn,
-                 MRPQ_VARS[vr].name, MRPQ_VARS[vr].is_integer ? "an integer" : "a real");
-        return 0;
-    }
-    if (set && MRPQ_VARS[vr].kind == MRPQ_OUTPUT) {
-        snprintf(msg, len, "%s: variable \"%s\" is an output and cannot be set", fn,
-                 MRPQ_VARS[vr].name);
-        return 0;
-    }
-    if (set && MRPQ_VARS[vr].kind == MRPQ_FIXED && s->state == MRPQ_ST_STEP) {
-        snprintf(msg, len, "%s: fixed parameter \"%s\" can only be set before the end of "
-                 "initialization", fn, MRPQ_VARS[vr].name);
-        return 0;
-    }
-    return 1;
-}
-
-static void mark_set(MrpqSnapshot *s, unsigned vr) {
-    if (MRPQ_VARS[vr].kind != MRPQ_INPUT) s->d.params_dirty = 1;
-    s->preview_stale = 1;
-}
-
-void mrpq_set_real(MrpqSnapshot *s, unsigned vr, double value) {
-    s->d.real[vr] = value;
-    mark_set(s, vr);
-}
-
-void mrpq_set_integer(MrpqSnapshot *s, unsigned vr, int value) {
-    s->d.integer[vr] = value;
-    mark_set(s, vr);
-}
-
-static const char SERIAL_TAG[8] = {'M', 'R', 'P', 'Q', 'C', 'T', 'R', 'L'};
-#define SERIAL_VERSION 1u
-
-typedef struct {
-    char tag[8];
-    uint32_t version, size;
-    uint64_t checksum;
-} SerialHeader;
-
-static uint64_t fnv1a(const void *p, size_t n) {
-    const unsigned char *b = (const unsigned char *)p;
-    uint64_t h = 1469598103934665603ull;
-    size_t i;
-    for (i = 0; i < n; i++) h = (h ^ b[i]) * 1099511628211ull;
-    return h;
-}
-
-size_t mrpq_serialized_size(void) { return sizeof(SerialHeader) + sizeof(MrpqSnapshot); }
-
-/* The snapshot behind an FMU-state pointer, or NULL with msg. */
-static MrpqSnapshot *state_of(const char *fn, const void *state, char *msg, size_t len) {
-    MrpqSnapshot *s = (MrpqSnapshot *)state;
-    if (s && s->magic == MRPQ_MAGIC_STATE) return s;
-    snprintf(msg, len, "%s: not an FMU state of this FMU (NULL, freed or foreign)", fn);
-    return NULL;
-}
-
-/* *slot if it is a state of this FMU, a new one if *slot is NULL, else NULL with msg. */
-static MrpqSnapshot *slot_state(const char *fn, void **slot, char *msg, size_t len) {
-    MrpqSnapshot *s;
-    if (!slot) {
-        snprintf(msg, len, "%s: the FMU-state pointer is NULL", fn);
-        return NULL;
-    }
-    if (*slot) return state_of(fn, *slot, msg, len);
-    if (!(s = (MrpqSnapshot *)calloc(1, sizeof(MrpqSnapshot)))) {
-        snprintf(msg, len, "%s: out of memory", fn);
-        return NULL;
-    }
-    return s;
-}
-
-int mrpq_state_get(const char *fn, const MrpqSnapshot *cur, void **slot, char *msg,
-                   size_t len) {
-    MrpqSnapshot *s = slot_state(fn, slot, msg, len);
-    if (!s) return 1;
-    *s = *cur;
-    s->magic = MRPQ_MAGIC_STATE;
-    *slot = s;
-    return 0;
-}
-
-int mrpq_state_set(const char *fn, MrpqSnapshot *cur, const void *state, char *msg,
-                   size_t len) {
-    const MrpqSnapshot *s = state_of(fn, state, msg, len);
-    if (!s) return 1;
-    *cur = *s;
-    cur->magic = MRPQ_MAGIC_INSTANCE;
-    cur->d.params_dirty = 1; /* revalidated at the next sample */
-    return 0;
-}
-
-int mrpq_state_free(const char *fn, void **slot, char *msg, size_t len) {
-    MrpqSnapshot *s;
-    if (!slot || !*slot) return 0;
-    if (!(s = state_of(fn, *slot, msg, len))) return 1;
-    s->magic = 0;
-    free(s);
-    *slot = NULL;
-    return 0;
-}
-
-int mrpq_state_size(const char *fn, const void *state, size_t *size, char *msg, size_t len) {
-    if (!state_of(fn, state, msg, len)) return 1;
-    if (!size) {
-        snprintf(msg, len, "%s: size is NULL", fn);
-        return 1;
-    }
-    *size = mrpq_serialized_size();
-    return 0;
-}
-
-int mrpq_state_serialize(const char *fn, const void *state, unsigned char *out, size_t size,
-                         char *msg, size_t len) {
-    const MrpqSnapshot *s = state_of(fn, state, msg, len);
-    SerialHeader h;
-    if (!s) return 1;
-    if (!out || size < mrpq_serialized_size()) {
-        snprintf(msg, len, "%s: buffer NULL or smaller than %u bytes", fn,
-                 (unsigned)mrpq_serialized_size());
-        return 1;
-    }
-    memset(&h, 0, sizeof(h));
-    memcpy(h.tag, SERIAL_TAG, sizeof(h.tag));
-    h.version = SERIAL_VERSION;
-    h.size = (uint32_t)sizeof(*s);
-    h.checksum = fnv1a(s, sizeof(*s));
-    memcpy(out, &h, sizeof(h));
-    memcpy(out + sizeof(h), s, sizeof(*s));
-    return 0;
-}
-
-int mrpq_state_deserialize(const char *fn, const unsigned char *in, size_t size, void **slot,
-                           char *msg, size_t len) {
-    SerialHeader h;
-    MrpqSnapshot tmp, *s;
-    char why[256];
-    if (!in || size != mrpq_serialized_size()) {
-        snprintf(msg, len, "%s: buffer NULL or of the wrong size %u (a state of this FMU has "
-                 "%u bytes)", fn, (unsigned)size, (unsigned)mrpq_serialized_size());
-        return 1;
-    }
-    memcpy(&h, in, sizeof(h));
-    memcpy(&tmp, in + sizeof(h), sizeof(tmp));
-    if (memcmp(h.tag, SERIAL_TAG, sizeof(h.tag)) != 0 || h.version != SERIAL_VERSION ||
-        h.size != sizeof(tmp) || h.checksum != fnv1a(&tmp, sizeof(tmp))) {
-        snprintf(msg, len, "%s: not a serialized state of this FMU version (tag, version, "
-                 "size or checksum mismatch)", fn);
-        return 1;
-    }
-    snprintf(why, sizeof(why), "magic %#x, instance state %d", (unsigned)tmp.magic,
-             tmp.state);
-    if (tmp.magic != MRPQ_MAGIC_STATE || !(tmp.state & MRPQ_ST_ANY) ||
-        (tmp.state & (tmp.state - 1)) || !check_data(&tmp.d, why, sizeof(why))) {
-        snprintf(msg, len, "%s: corrupt state (%s)", fn, why);
-        return 1;
-    }
-    if (!(s = slot_state(fn, slot, msg, len))) return 1;
-    *s = tmp;
-    *slot = s;
-    return 0;
+void mrpq_mark_set(MrpqData *d, unsigned vr) {
+    if (MRPQ_VARS[vr].kind != MRPQ_INPUT) d->params_dirty = 1;
+    d->preview_stale = 1;
 }

@@ -1,7 +1,7 @@
 /*
  * config.h -- identity, value references and model binding of the mrpquad quadrotor plant FMU
- * (FMI 2.0). The binding (names, start values, model_* functions) is what the shared glue
- * fmi2_glue.c needs from a model; see the list at the top of that file.
+ * (FMI 2.0 CS + ME, compiled with the shared glue fmi_glue/fmi2_glue.c). The binding (names,
+ * start values, model_* functions) is what plant_binding.h needs; see the list there.
  *
  * The value references below must agree with modelDescription.xml (tests/test_plant_fmu.py
  * checks this). FMI structured names are 1-based: FMU "p[1]" is the Python contract's "p[0]".
@@ -26,11 +26,17 @@
 #ifndef MRPQUAD_PLANT_CONFIG_H
 #define MRPQUAD_PLANT_CONFIG_H
 
+#include "fmi_model.h"
+
 /* Must equal the guid attribute of modelDescription.xml (fmu_build.py substitutes it there). */
 #define MODEL_GUID "{7b6cf66c-67f8-49cc-b1cd-4be88f21c997}"
+#define GLUE_GUID MODEL_GUID
+#define GLUE_MODEL_NAME "the mrpquad quadrotor plant"
+#define GLUE_SERIAL_TAG "MRPQPLNT"
+#define GLUE_HAS_ME 1
 
 #define N_STATES 13
-#define N_EVENT_INDICATORS 0
+#define GLUE_N_EVENT_INDICATORS 0
 
 #define VR_X 0         /* 0..12: states p, v, q_state, w */
 #define VR_DER 13      /* 13..25: derivatives */
@@ -67,7 +73,7 @@
 
 
 /* ---------------------------------------------------------------------------------------- */
-/* Model binding for fmi2_glue.c (included there only)                                      */
+/* Model binding for plant_binding.h (included by the glue only)                          */
 /* ---------------------------------------------------------------------------------------- */
 #include <math.h>
 #include <stdio.h>
@@ -82,14 +88,21 @@ static const char *const STATE_NAMES[N_STATES] = {
 static const char *const X0_NAMES[N_STATES] = {
     "p0[1]", "p0[2]", "p0[3]", "v0[1]", "v0[2]", "v0[3]", "q0[1]",
     "q0[2]", "q0[3]", "q0[4]", "w0[1]", "w0[2]", "w0[3]"};
+static const char *const DER_NAMES[N_STATES] = {
+    "der(p[1])", "der(p[2])", "der(p[3])", "der(v[1])", "der(v[2])", "der(v[3])",
+    "der(q_state[1])", "der(q_state[2])", "der(q_state[3])", "der(q_state[4])", "der(w[1])",
+    "der(w[2])", "der(w[3])"};
+static const char *const COMPUTED_NAMES[N_COMPUTED] = {"q[1]", "q[2]", "q[3]", "q[4]"};
 static const char *const INPUT_NAMES[N_INPUTS] = {"T", "tau[1]", "tau[2]", "tau[3]"};
+static const char *const PARAM_NAMES[N_PARAMS] = {"m", "Jxx", "Jyy", "Jzz", "Jxy", "Jxz",
+                                                  "Jyz", "g", "k_norm"};
 
 static const double PARAM_DEFAULTS[N_PARAMS] = {DEFAULT_M, DEFAULT_JXX, DEFAULT_JYY,
                                                 DEFAULT_JZZ, 0.0, 0.0, 0.0, DEFAULT_G,
                                                 DEFAULT_K_NORM};
 static const double INPUT_DEFAULTS[N_INPUTS] = {DEFAULT_T, 0.0, 0.0, 0.0};
-/* Declared input range |u| <= INPUT_MAX_ABS (min/max in modelDescription.xml): fmi2SetReal
- * refuses a finite value outside it. */
+/* Declared input range |u| <= INPUT_MAX_ABS (min/max in modelDescription.xml): the glue's
+ * fmi2SetReal refuses a finite value outside it. */
 static const double INPUT_MAX_ABS[N_INPUTS] = {1e6, 1e6, 1e6, 1e6};
 /* q0 = identity, all other initial states zero */
 static const double X0_DEFAULTS[N_STATES] = {0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0};
@@ -129,5 +142,7 @@ static void model_computed(const double x[N_STATES], const ModelParams *P,
     (void)P;
     quad_output_q(x, y);
 }
+
+#include "plant_binding.h"
 
 #endif

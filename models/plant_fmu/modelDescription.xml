@@ -13,6 +13,7 @@
   <ModelExchange
     modelIdentifier="@MODEL_IDENTIFIER@"
     completedIntegratorStepNotNeeded="true"
+    canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
     providesDirectionalDerivative="false">
@@ -26,6 +27,7 @@
     modelIdentifier="@MODEL_IDENTIFIER@"
     canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false"
+    canNotUseMemoryManagementFunctions="true"
     maxOutputDerivativeOrder="0"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"

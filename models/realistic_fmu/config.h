@@ -1,7 +1,7 @@
 /*
  * config.h -- identity, value references and model binding of the mrpquad realistic plant FMU
- * (FMI 2.0 Co-Simulation). The binding is what the shared glue fmi2_glue.c needs from a model
- * (see the list at the top of that file); the equations are in realistic_model.c.
+ * (FMI 2.0 Co-Simulation, compiled with the shared glue fmi_glue/fmi2_glue.c). The binding
+ * is what plant_binding.h needs (see the list there); the equations are in realistic_model.c.
  *
  * The value references below must agree with modelDescription.xml, which
  * models/realistic_fmu_build.py generates from the same table (tests/test_realistic_fmu.py
@@ -22,11 +22,16 @@
 #ifndef MRPQUAD_REALISTIC_CONFIG_H
 #define MRPQUAD_REALISTIC_CONFIG_H
 
+#include "fmi_model.h"
+
 /* Must equal the guid attribute of modelDescription.xml. */
 #define MODEL_GUID "{3f0b8a52-6d0e-4c8e-9a51-2b7f4c1e9d63}"
+#define GLUE_GUID MODEL_GUID
+#define GLUE_MODEL_NAME "the mrpquad realistic plant"
+#define GLUE_SERIAL_TAG "MRPQREAL"
+#define GLUE_HAS_ME 0 /* Co-Simulation only: the model description declares no ME */
 
 #define N_STATES 17
-#define N_EVENT_INDICATORS 0
 #define N_COMPUTED 4
 #define N_INPUTS 7
 #define N_PARAMS 35
@@ -48,7 +53,7 @@
 #define OMEGA_HOVER 374.40310348155543 /* sqrt(m g / (4 k_eta)) */
 
 /* ---------------------------------------------------------------------------------------- */
-/* Model binding for fmi2_glue.c (included there only)                                      */
+/* Model binding for plant_binding.h (included by the glue only)                          */
 /* ---------------------------------------------------------------------------------------- */
 #include <math.h>
 #include <stdio.h>
@@ -63,8 +68,15 @@ static const char *const STATE_NAMES[N_STATES] = {
 static const char *const X0_NAMES[N_STATES] = {
     "p0[1]", "p0[2]", "p0[3]", "v0[1]", "v0[2]", "v0[3]", "q0[1]", "q0[2]", "q0[3]", "q0[4]",
     "w0[1]", "w0[2]", "w0[3]", "omega0[1]", "omega0[2]", "omega0[3]", "omega0[4]"};
+static const char *const DER_NAMES[N_STATES] = {
+    "der(p[1])", "der(p[2])", "der(p[3])", "der(v[1])", "der(v[2])", "der(v[3])",
+    "der(q_state[1])", "der(q_state[2])", "der(q_state[3])", "der(q_state[4])", "der(w[1])",
+    "der(w[2])", "der(w[3])", "der(omega[1])", "der(omega[2])", "der(omega[3])",
+    "der(omega[4])"};
+static const char *const COMPUTED_NAMES[N_COMPUTED] = {"q[1]", "q[2]", "q[3]", "q[4]"};
 static const char *const INPUT_NAMES[N_INPUTS] = {"T", "tau[1]", "tau[2]", "tau[3]",
                                                   "wind[1]", "wind[2]", "wind[3]"};
+#define PARAM_NAMES RL_PARAM_NAMES /* realistic_model.c */
 
 static const double PARAM_DEFAULTS[N_PARAMS] = {
     0.46, 2.24e-3, 2.90e-3, 5.30e-3, 0.0, 0.0, 0.0, 9.81, 1.0,  /* m, J, g, k_norm */
@@ -77,7 +89,8 @@ static const double PARAM_DEFAULTS[N_PARAMS] = {
     1.0, -1.0, 1.0, -1.0};                                       /* rotor_dir */
 static const double INPUT_DEFAULTS[N_INPUTS] = {4.5126, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 /* Declared input range |u| <= INPUT_MAX_ABS (the modelDescription's min/max, written from
- * INPUT_MAX_ABS of realistic_fmu_build.py): fmi2SetReal refuses a finite value outside it. */
+ * INPUT_MAX_ABS of realistic_fmu_build.py): the glue's fmi2SetReal refuses a finite value
+ * outside it. */
 static const double INPUT_MAX_ABS[N_INPUTS] = {1e6, 1e6, 1e6, 1e6, 1e3, 1e3, 1e3};
 /* at rest, identity attitude, rotors at hover speed */
 static const double X0_DEFAULTS[N_STATES] = {0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0,
@@ -126,5 +139,7 @@ static void model_computed(const double x[N_STATES], const ModelParams *P,
     (void)P;
     quad_output_q(x, y);
 }
+
+#include "plant_binding.h"
 
 #endif

@@ -14,7 +14,7 @@
 enum { I_M, I_G, I_KNORM, I_KETA, I_KM, I_TAUM, I_KD, I_KZ, I_CDX, I_CDY, I_CDZ, I_FMIN,
        I_FMAX, I_RPOS = 13, I_DIR = 25, I_MIX = 29 };
 
-static const char *const NAMES[RL_NPARAM] = {
+const char *const RL_PARAM_NAMES[RL_NPARAM] = {
     "m", "Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz", "g", "k_norm", "k_eta", "k_m", "tau_m",
     "omega_min", "omega_max", "k_d", "k_z", "c_D[1]", "c_D[2]", "c_D[3]", "rotor_x[1]",
     "rotor_x[2]", "rotor_x[3]", "rotor_x[4]", "rotor_y[1]", "rotor_y[2]", "rotor_y[3]",
@@ -64,13 +64,13 @@ int rl_params_init(RealisticParams *R, const double prm[RL_NPARAM], char *msg, s
     if (quad_params_init(&R->rb, prm[0], prm + 1, prm[7], prm[8], msg, msglen) != 0) return 1;
     for (i = 9; i < RL_NPARAM; i++) {
         if (!isfinite(prm[i])) {
-            snprintf(msg, msglen, "parameter %s must be finite, got %g", NAMES[i], prm[i]);
+            snprintf(msg, msglen, "parameter %s must be finite, got %g", RL_PARAM_NAMES[i], prm[i]);
             return 1;
         }
     }
     for (i = 9; i <= 11; i++) { /* k_eta, k_m, tau_m */
         if (!(prm[i] > 0.0)) {
-            snprintf(msg, msglen, "parameter %s must be > 0, got %g", NAMES[i], prm[i]);
+            snprintf(msg, msglen, "parameter %s must be > 0, got %g", RL_PARAM_NAMES[i], prm[i]);
             return 1;
         }
     }
@@ -85,13 +85,13 @@ int rl_params_init(RealisticParams *R, const double prm[RL_NPARAM], char *msg, s
     }
     for (i = 14; i <= 18; i++) { /* k_d, k_z, c_D */
         if (prm[i] < 0.0) {
-            snprintf(msg, msglen, "parameter %s must be >= 0, got %g", NAMES[i], prm[i]);
+            snprintf(msg, msglen, "parameter %s must be >= 0, got %g", RL_PARAM_NAMES[i], prm[i]);
             return 1;
         }
     }
     for (i = 31; i < 35; i++) {
         if (prm[i] != 1.0 && prm[i] != -1.0) {
-            snprintf(msg, msglen, "parameter %s must be +1 or -1, got %g", NAMES[i], prm[i]);
+            snprintf(msg, msglen, "parameter %s must be +1 or -1, got %g", RL_PARAM_NAMES[i], prm[i]);
             return 1;
         }
         dirsum += prm[i];

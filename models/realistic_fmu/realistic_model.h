@@ -24,6 +24,9 @@
    rotor_z[4], rotor_dir[4]. */
 #define RL_NPARAM 35
 
+/* Their FMU variable names, in that order. */
+extern const char *const RL_PARAM_NAMES[RL_NPARAM];
+
 /* Validated parameters; the flat vector P mirrors RotorcraftParams.as_vector(). */
 typedef struct {
     QuadParams rb;

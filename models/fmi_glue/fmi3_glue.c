@@ -1,24 +1,20 @@
 /*
- * fmi3_glue.c -- FMI 3.0 Co-Simulation interface of the native controller (model.c).
- *
- * The same model layer as fmi2_glue.c; the variables are the FMI 3 array view of the
- * interface table (MRPQ_VARS3 in mrpq_interface.h: p, v, q, w, the reference blocks and tau
- * are Float64 arrays, the rest scalars; Integer variables are Int32). Every entry point checks
- * its instance and the calling state against one table (ALLOWED); refused calls log a message
- * with a category and return fmi3Error. Co-Simulation only, without event mode.
+ * fmi3_glue.c -- FMI 3.0 Co-Simulation interface shared by the mrpquad C FMUs (today the
+ * native controller). The model is known only through config.h (contract: fmi_glue.h); the
+ * FMI 3 variables are arrays over the FMI 2 storage (GLUE_VAR3_FIRST / GLUE_VAR3_COUNT), plus
+ * the independent variable GLUE_VR3_TIME. Every entry point checks its instance and the
+ * calling state against one table (ALLOWED); refused calls log a message with a category and
+ * return fmi3Error. Co-Simulation only, without event mode.
  */
-#include <math.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi3Functions.h"
-#include "model.h"
+#include "config.h"
+#include "fmi_glue.h"
 
-#define ST_ANY MRPQ_ST_ANY
-#define ST_READ (MRPQ_ST_INIT | MRPQ_ST_STEP | MRPQ_ST_TERMINATED)
-#define ST_WRITE (MRPQ_ST_INSTANTIATED | MRPQ_ST_INIT | MRPQ_ST_STEP)
+#define ST_ANY GLUE_ST_ANY
+#define ST_READ (GLUE_ST_INIT | GLUE_ST_STEP | GLUE_ST_TERMINATED)
+#define ST_WRITE (GLUE_ST_INSTANTIATED | GLUE_ST_INIT | GLUE_ST_STEP)
 
 enum {
     F_SetDebugLogging, F_EnterInitializationMode, F_ExitInitializationMode, F_Terminate,
@@ -31,9 +27,9 @@ static const struct {
     int states;
 } ALLOWED[F_N] = {
     {"fmi3SetDebugLogging", ST_ANY},
-    {"fmi3EnterInitializationMode", MRPQ_ST_INSTANTIATED},
-    {"fmi3ExitInitializationMode", MRPQ_ST_INIT},
-    {"fmi3Terminate", MRPQ_ST_INIT | MRPQ_ST_STEP},
+    {"fmi3EnterInitializationMode", GLUE_ST_INSTANTIATED},
+    {"fmi3ExitInitializationMode", GLUE_ST_INIT},
+    {"fmi3Terminate", GLUE_ST_INIT | GLUE_ST_STEP},
     {"fmi3Reset", ST_ANY},
     {"fmi3GetFloat64", ST_READ},
     {"fmi3SetFloat64", ST_WRITE},
@@ -45,12 +41,12 @@ static const struct {
     {"fmi3SerializedFMUStateSize", ST_ANY},
     {"fmi3SerializeFMUState", ST_ANY},
     {"fmi3DeserializeFMUState", ST_ANY},
-    {"fmi3DoStep", MRPQ_ST_STEP},
+    {"fmi3DoStep", GLUE_ST_STEP},
     {"(unsupported function)", ST_ANY},
 };
 
 typedef struct {
-    MrpqSnapshot s;
+    GlueSnapshot s;
     char *name;
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logger;
@@ -61,21 +57,20 @@ typedef struct {
 static void say(const Instance *c, fmi3Status status, const char *fmt, ...) {
     char msg[1200], full[1400];
     va_list ap;
-    if (!c || !c->logger) return;
-    if (status == fmi3OK && !(c->logging_on && (c->categories & MRPQ_CATEGORY_DEBUG))) return;
+    if (!c || !c->logger || !glue_logged(status, c->logging_on, c->categories)) return;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof(msg), fmt, ap);
     va_end(ap);
     snprintf(full, sizeof(full), "%s: %s", c->name, msg); /* FMI 3 passes no instance name */
-    c->logger(c->env, status, mrpq_category(status), full);
+    c->logger(c->env, status, glue_category(status), full);
 }
 
 static Instance *enter(fmi3Instance instance, int f) {
     Instance *c = (Instance *)instance;
-    if (!c || c->s.magic != MRPQ_MAGIC_INSTANCE) return NULL;
+    if (!c || c->s.magic != GLUE_MAGIC_INSTANCE) return NULL;
     if (!(c->s.state & ALLOWED[f].states)) {
         say(c, fmi3Error, "%s must not be called in state %s", ALLOWED[f].name,
-            mrpq_state_name(c->s.state));
+            glue_state_name(c->s.state));
         return NULL;
     }
     return c;
@@ -85,6 +80,12 @@ static fmi3Status result(const Instance *c, int failed, const char *msg) {
     if (!failed) return fmi3OK;
     say(c, fmi3Error, "%s", msg);
     return fmi3Error;
+}
+
+/* Log msg with the status of a model or glue call (unless OK) and return the status. */
+static fmi3Status report(const Instance *c, const char *fn, int status, const char *msg) {
+    if (status != GLUE_OK && msg[0]) say(c, status, "%s: %s", fn, msg);
+    return (fmi3Status)status;
 }
 
 /* ------------------------------------------------------------------------ life cycle */
@@ -109,9 +110,9 @@ fmi3Instance fmi3InstantiateCoSimulation(
         say(&tmp, fmi3Error, "fmi3InstantiateCoSimulation: missing instance name");
         return NULL;
     }
-    if (!instantiationToken || strcmp(instantiationToken, MRPQ_TOKEN3) != 0) {
+    if (!instantiationToken || strcmp(instantiationToken, GLUE_TOKEN3) != 0) {
         say(&tmp, fmi3Error, "fmi3InstantiateCoSimulation: wrong instantiationToken %s, "
-            "expected %s", instantiationToken ? instantiationToken : "(null)", MRPQ_TOKEN3);
+            "expected %s", instantiationToken ? instantiationToken : "(null)", GLUE_TOKEN3);
         return NULL;
     }
     if (eventModeUsed) {
@@ -131,15 +132,15 @@ fmi3Instance fmi3InstantiateCoSimulation(
     c->env = instanceEnvironment;
     c->logger = logMessage;
     c->logging_on = loggingOn;
-    c->categories = MRPQ_ALL_CATEGORIES;
-    mrpq_instance_reset(&c->s);
-    say(c, fmi3OK, "instantiated (token %s)", MRPQ_TOKEN3);
+    c->categories = GLUE_ALL_CATEGORIES;
+    glue_reset(&c->s);
+    say(c, fmi3OK, "instantiated (token %s)", GLUE_TOKEN3);
     return (fmi3Instance)c;
 }
 
 void fmi3FreeInstance(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
-    if (!c || c->s.magic != MRPQ_MAGIC_INSTANCE) return;
+    if (!c || c->s.magic != GLUE_MAGIC_INSTANCE) return;
     c->s.magic = 0;
     free(c->name);
     free(c);
@@ -151,7 +152,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
     char msg[256];
     unsigned mask;
     if (!c) return fmi3Error;
-    if (mrpq_category_mask(nCategories, categories, &mask, msg, sizeof(msg))) {
+    if (glue_category_mask(nCategories, categories, &mask, msg, sizeof(msg))) {
         say(c, fmi3Error, "fmi3SetDebugLogging: %s", msg);
         return fmi3Error;
     }
@@ -169,36 +170,30 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     if (!isfinite(startTime)) {
         return result(c, 1, "fmi3EnterInitializationMode: startTime is not finite");
     }
-    c->s.d.start_time = c->s.d.time = startTime;
-    c->s.state = MRPQ_ST_INIT;
-    c->s.preview_stale = 1;
+    c->s.start_time = c->s.time = startTime;
+    c->s.state = GLUE_ST_INIT;
     return fmi3OK;
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     Instance *c = enter(instance, F_ExitInitializationMode);
-    char msg[512], warn[768];
+    char msg[768];
     if (!c) return fmi3Error;
-    if (mrpq_exit_initialization(&c->s, msg, sizeof(msg), warn, sizeof(warn))) {
-        say(c, fmi3Error, "fmi3ExitInitializationMode: invalid parameters: %s (the instance "
-            "stays in initialization mode)", msg);
-        return fmi3Error;
-    }
-    if (warn[0]) say(c, fmi3Warning, "%s", warn);
-    return fmi3OK;
+    return report(c, "fmi3ExitInitializationMode",
+                  glue_exit_init(&c->s, GLUE_ST_STEP, msg, sizeof(msg)), msg);
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
     Instance *c = enter(instance, F_Terminate);
     if (!c) return fmi3Error;
-    c->s.state = MRPQ_ST_TERMINATED;
+    c->s.state = GLUE_ST_TERMINATED;
     return fmi3OK;
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     Instance *c = enter(instance, F_Reset);
     if (!c) return fmi3Error;
-    mrpq_instance_reset(&c->s);
+    glue_reset(&c->s);
     return fmi3OK;
 }
 
@@ -207,36 +202,43 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
  * 0 with a logged message if not. */
 static int check_vars(const Instance *c, int f, const fmi3ValueReference vr[], size_t nvr,
                       const void *values, size_t nValues, int is_integer, int set) {
-    char msg[256];
-    size_t i, total = 0;
+    char msg[512];
+    size_t i, k = 0, total = 0;
     int j;
     if (nvr > 0 && (!vr || !values)) {
         say(c, fmi3Error, "%s: NULL valueReferences or values array", ALLOWED[f].name);
         return 0;
     }
     for (i = 0; i < nvr; i++) {
-        if (vr[i] >= MRPQ_N_VARS3) {
+        if (vr[i] >= GLUE_N_VARS3) {
             say(c, fmi3Error, "%s: value reference %u does not exist (this FMU has 0 .. %d)",
-                ALLOWED[f].name, (unsigned)vr[i], MRPQ_N_VARS3 - 1);
+                ALLOWED[f].name, (unsigned)vr[i], GLUE_N_VARS3 - 1);
             return 0;
         }
-        if (vr[i] == MRPQ_VR3_TIME && (set || is_integer)) {
+        if (vr[i] == GLUE_VR3_TIME && (set || is_integer)) {
             say(c, fmi3Error, "%s: time (value reference %u) is a Float64 and cannot be set",
                 ALLOWED[f].name, (unsigned)vr[i]);
             return 0;
         }
-        for (j = 0; vr[i] != MRPQ_VR3_TIME && j < MRPQ_VARS3[vr[i]].count; j++) {
-            if (!mrpq_check_access(&c->s, ALLOWED[f].name,
-                                   (unsigned)(MRPQ_VARS3[vr[i]].first + j), is_integer, set,
-                                   msg, sizeof(msg)))
-                return result(c, 1, msg) == fmi3OK;
-        }
-        total += (size_t)MRPQ_VARS3[vr[i]].count;
+        total += (size_t)GLUE_VAR3_COUNT(vr[i]);
     }
     if (total != nValues) {
         say(c, fmi3Error, "%s: the variables hold %u values, nValues is %u", ALLOWED[f].name,
             (unsigned)total, (unsigned)nValues);
         return 0;
+    }
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == GLUE_VR3_TIME) {
+            k++;
+            continue;
+        }
+        for (j = 0; j < GLUE_VAR3_COUNT(vr[i]); j++, k++) {
+            const double v = set && !is_integer ? ((const fmi3Float64 *)values)[k] : 0.0;
+            if (!glue_check_access(&c->s, ALLOWED[f].name,
+                                   (unsigned)(GLUE_VAR3_FIRST(vr[i]) + j), is_integer, set, v,
+                                   msg, sizeof(msg)))
+                return result(c, 1, msg) == fmi3OK;
+        }
     }
     return 1;
 }
@@ -247,23 +249,35 @@ static fmi3Status access(fmi3Instance instance, int f, const fmi3ValueReference 
     Instance *c = enter(instance, f);
     char msg[768];
     size_t i, k = 0;
-    int j;
+    int j, st, worst = GLUE_OK;
     if (!c || !check_vars(c, f, vr, nvr, values, nValues, is_integer, set)) return fmi3Error;
-    if (!set && mrpq_preview(&c->s, msg, sizeof(msg))) say(c, fmi3Warning, "%s", msg);
+    if (!set) {
+        worst = model_before_get(&c->s.d, c->s.state, c->s.start_time, msg,
+                                 sizeof(msg));
+        report(c, ALLOWED[f].name, worst, msg);
+        if (worst > GLUE_WARNING) return (fmi3Status)worst;
+    }
     for (i = 0; i < nvr; i++) {
-        if (vr[i] == MRPQ_VR3_TIME) {
-            ((fmi3Float64 *)values)[k++] = c->s.d.time;
+        if (vr[i] == GLUE_VR3_TIME) {
+            ((fmi3Float64 *)values)[k++] = c->s.time;
             continue;
         }
-        for (j = 0; j < MRPQ_VARS3[vr[i]].count; j++, k++) {
-            const unsigned v = (unsigned)(MRPQ_VARS3[vr[i]].first + j);
-            if (is_integer && set) mrpq_set_integer(&c->s, v, ((const fmi3Int32 *)values)[k]);
-            else if (is_integer) ((fmi3Int32 *)values)[k] = c->s.d.integer[v];
-            else if (set) mrpq_set_real(&c->s, v, ((const fmi3Float64 *)values)[k]);
-            else ((fmi3Float64 *)values)[k] = c->s.d.real[v];
+        for (j = 0; j < GLUE_VAR3_COUNT(vr[i]); j++, k++) {
+            const unsigned v = (unsigned)(GLUE_VAR3_FIRST(vr[i]) + j);
+            if (is_integer && set) {
+                model_set_integer(&c->s.d, v, ((const fmi3Int32 *)values)[k]);
+            } else if (is_integer) {
+                model_get_integer(&c->s.d, v, &((fmi3Int32 *)values)[k]);
+            } else if (set) {
+                model_set_real(&c->s.d, v, ((const fmi3Float64 *)values)[k]);
+            } else {
+                st = model_get_real(&c->s.d, c->s.state, v, &((fmi3Float64 *)values)[k], msg,
+                                    sizeof(msg));
+                if (st > GLUE_WARNING) return report(c, ALLOWED[f].name, st, msg);
+            }
         }
     }
-    return fmi3OK;
+    return (fmi3Status)worst;
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -295,21 +309,22 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     Instance *c = enter(instance, F_GetFMUState);
     char msg[256];
-    return c ? result(c, mrpq_state_get("fmi3GetFMUState", &c->s, FMUState, msg, sizeof(msg)),
+    return c ? result(c, glue_state_get("fmi3GetFMUState", &c->s, FMUState, msg, sizeof(msg)),
                       msg) : fmi3Error;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     Instance *c = enter(instance, F_SetFMUState);
-    char msg[256];
-    return c ? result(c, mrpq_state_set("fmi3SetFMUState", &c->s, FMUState, msg, sizeof(msg)),
-                      msg) : fmi3Error;
+    char msg[768];
+    return c ? result(c, glue_state_set("fmi3SetFMUState", &c->s, FMUState,
+                                        GLUE_ST_SETUP | GLUE_ST_STEP | GLUE_ST_TERMINATED, msg,
+                                        sizeof(msg)), msg) : fmi3Error;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     Instance *c = enter(instance, F_FreeFMUState);
     char msg[256];
-    return c ? result(c, mrpq_state_free("fmi3FreeFMUState", FMUState, msg, sizeof(msg)), msg)
+    return c ? result(c, glue_state_free("fmi3FreeFMUState", FMUState, msg, sizeof(msg)), msg)
              : fmi3Error;
 }
 
@@ -317,7 +332,7 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
                                       size_t *size) {
     Instance *c = enter(instance, F_SerializedFMUStateSize);
     char msg[256];
-    return c ? result(c, mrpq_state_size("fmi3SerializedFMUStateSize", FMUState, size, msg,
+    return c ? result(c, glue_state_size("fmi3SerializedFMUStateSize", FMUState, size, msg,
                                          sizeof(msg)), msg) : fmi3Error;
 }
 
@@ -325,7 +340,7 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
                                  fmi3Byte serializedState[], size_t size) {
     Instance *c = enter(instance, F_SerializeFMUState);
     char msg[256];
-    return c ? result(c, mrpq_state_serialize("fmi3SerializeFMUState", FMUState,
+    return c ? result(c, glue_state_serialize("fmi3SerializeFMUState", FMUState,
                                               serializedState, size, msg, sizeof(msg)), msg)
              : fmi3Error;
 }
@@ -333,8 +348,8 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
                                    size_t size, fmi3FMUState *FMUState) {
     Instance *c = enter(instance, F_DeserializeFMUState);
-    char msg[384];
-    return c ? result(c, mrpq_state_deserialize("fmi3DeserializeFMUState", serializedState,
+    char msg[768];
+    return c ? result(c, glue_state_deserialize("fmi3DeserializeFMUState", serializedState,
                                                 size, FMUState, msg, sizeof(msg)), msg)
              : fmi3Error;
 }
@@ -347,21 +362,16 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     Instance *c = enter(instance, F_DoStep);
     char msg[768];
-    int failed;
+    int st;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!c) return fmi3Error;
-    failed = mrpq_do_step(&c->s, currentCommunicationPoint, communicationStepSize, msg,
-                          sizeof(msg));
+    st = glue_do_step(&c->s, currentCommunicationPoint, communicationStepSize, msg,
+                      sizeof(msg));
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
-    if (lastSuccessfulTime) *lastSuccessfulTime = c->s.d.time;
-    if (failed == 2) { /* time went backwards */
-        say(c, fmi3Error, "%s", msg);
-        return fmi3Error;
-    }
-    if (failed) say(c, fmi3Discard, "%s", msg);
-    return failed ? fmi3Discard : fmi3OK;
+    if (lastSuccessfulTime) *lastSuccessfulTime = c->s.time;
+    return report(c, "fmi3DoStep", st, msg);
 }
 
 /* ------------------------------------------- not provided by this FMU (capability flags) */
@@ -464,8 +474,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
     (void)loggingOn;
     if (logMessage)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateModelExchange: MRPQuadController supports Co-Simulation "
-                   "only (a sampled controller has no continuous states)");
+                   "fmi3InstantiateModelExchange: this FMU supports Co-Simulation only");
     return NULL;
 }
 
@@ -478,8 +487,8 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     (void)loggingOn; (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
     if (logMessage)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateScheduledExecution: MRPQuadController supports "
-                   "Co-Simulation only");
+                   "fmi3InstantiateScheduledExecution: this FMU supports Co-Simulation "
+                   "only");
     return NULL;
 }
 
