@@ -109,7 +109,19 @@ def plant_fmu_guid() -> str:
 
 
 def source_path(name: str) -> Path:
-    """Where the plant FMU's C file ``name`` lives: the shared glue or ``plant_fmu/``."""
+    """Where a plant FMU's C file lives: the shared glue's folder or ``plant_fmu/``.
+
+    Parameters
+    ----------
+    name : str
+        File name, e.g. ``"fmi2_glue.c"`` or ``"quadrotor_model.c"``.
+
+    Returns
+    -------
+    Path
+        :data:`FMI_GLUE_DIR` ``/ name`` for the glue's files, else :data:`PLANT_FMU_DIR`
+        ``/ name``.
+    """
     if name in GLUE_HEADERS or name in GLUE_SOURCES.values():
         return FMI_GLUE_DIR / name
     return PLANT_FMU_DIR / name

@@ -467,6 +467,69 @@ def test_fmu_garbage_state_refused(fmus, which, expected):
     assert res["log"] and max(s for s, _, _ in res["log"]) >= 3
 
 
+_GLUE_PROBE = textwrap.dedent("""
+    import json, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from tests.fmu_child import capturing_callbacks, status
+    out = {}
+    for path in sys.argv[1:]:
+        md = read_model_description(path)
+        d = extract(path)
+        cb, log = capturing_callbacks()
+
+        def new(name):
+            f = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName=name,
+                          modelIdentifier=md.coSimulation.modelIdentifier)
+            f.instantiate(callbacks=cb, loggingOn=True)
+            return f
+        f = new("glue")
+        r = {"get_before_init": status(f.getReal, [0])}
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        r["steps"] = [status(f.doStep, 0.0, 0.0), status(f.doStep, 0.0, -0.01),
+                      status(f.doStep, float("nan"), 0.01), status(f.doStep, 0.0, 0.01)]
+        blob = bytearray(f.serializeFMUstate(f.getFMUstate()))
+        blob[-9] ^= 1  # one bit of the last model field
+        try:
+            f.deSerializeFMUstate(bytes(blob))
+            r["flipped"] = 0
+        except Exception as e:
+            r["flipped"] = e.status
+        r["terminate"] = [status(f.terminate), status(f.terminate)]
+        f.freeInstance()
+        r["log"] = [m for m in log if m[0] >= 2]
+        out[md.coSimulation.modelIdentifier] = r
+    print(json.dumps(out))
+""")
+
+
+def test_c_fmus_share_the_strict_glue(fmus):
+    """The plant, the realistic plant and the native controller run one FMI 2 glue
+    (models/fmi_glue): the same refusals, each with a logged message -- a getter before
+    initialization, a step size <= 0 or a NaN time, a second terminate, a serialized state
+    whose checksum does not match -- and the same glue source in every FMU."""
+    paths = [str(fmus[k]) for k in ("plant", "realistic", "n2")]
+    proc = subprocess.run([sys.executable, "-c", _GLUE_PROBE, *paths], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(out) == {"QuadrotorPlant", "RealisticPlant", "MRPQuadController"}
+    for name, r in out.items():
+        assert r["get_before_init"] == 3 and r["steps"] == [3, 3, 3, 0], (name, r)
+        assert r["flipped"] == 3 and r["terminate"] == [0, 3], (name, r)
+        text = " ".join(m for _, _, m in r["log"])
+        for needle in ("fmi2GetReal must not be called in state instantiated",
+                       "step size must be a finite number > 0", "checksum mismatch",
+                       "fmi2Terminate must not be called in state terminated"):
+            assert needle in text, (name, needle)
+    glue = (ROOT / "models" / "fmi_glue" / "fmi2_glue.c").read_bytes()
+    for path in paths:
+        with zipfile.ZipFile(path) as zf:
+            assert zf.read("sources/fmi2_glue.c") == glue, path
+
+
 def test_native_fmi3_do_step_only_forward(fmus):
     from fmpy import extract, read_model_description
     from fmpy.fmi3 import FMU3Slave
