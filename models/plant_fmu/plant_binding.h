@@ -97,13 +97,19 @@ static void sync_initial(ModelData *d, int state) {
     if (state & GLUE_ST_SETUP) memcpy(d->x, d->x0, sizeof(d->x));
 }
 
-static int inputs_finite(const ModelData *d, const char *when, char *msg, size_t n) {
+/* Whether every input is finite; else msg names the first that is not (at doStep time t if
+ * step is nonzero). */
+static int inputs_finite(const ModelData *d, int step, double t, char *msg, size_t n) {
     int i;
     for (i = 0; i < N_INPUTS; i++) {
-        if (!isfinite(d->u[i])) {
-            snprintf(msg, n, "input %s is not finite (%g)%s", INPUT_NAMES[i], d->u[i], when);
-            return 0;
+        if (isfinite(d->u[i])) continue;
+        if (step) {
+            snprintf(msg, n, "input %s is not finite (%g) at t = %g; step rejected, state "
+                     "unchanged", INPUT_NAMES[i], d->u[i], t);
+        } else {
+            snprintf(msg, n, "input %s is not finite (%g)", INPUT_NAMES[i], d->u[i]);
         }
+        return 0;
     }
     return 1;
 }
@@ -113,7 +119,7 @@ static int model_derivatives(ModelData *d, int state, double dx[N_STATES], char 
     int i;
     sync_initial(d, state);
     if (update_params(d, msg, n) != 0) return GLUE_ERROR;
-    if (!inputs_finite(d, "", msg, n)) return GLUE_ERROR;
+    if (!inputs_finite(d, 0, 0.0, msg, n)) return GLUE_ERROR;
     for (i = 0; i < N_STATES; i++) {
         if (!isfinite(d->x[i])) {
             snprintf(msg, n, "state %s is not finite (%g)", STATE_NAMES[i], d->x[i]);
@@ -204,15 +210,13 @@ static void model_set_integer(ModelData *d, unsigned vr, int v) {
 
 static int model_do_step(ModelData *d, double t, double h, char *msg, size_t n) {
     double xn[N_STATES];
-    char when[96];
     int i;
     if (!d->params_ok || d->substeps < 1 || d->substeps > MAX_SUBSTEPS) {
         /* cannot happen after a successful initialization or a validated FMU state */
         snprintf(msg, n, "parameters not initialized");
         return GLUE_ERROR;
     }
-    snprintf(when, sizeof(when), " at t = %g; step rejected, state unchanged", t);
-    if (!inputs_finite(d, when, msg, n)) return GLUE_ERROR;
+    if (!inputs_finite(d, 1, t, msg, n)) return GLUE_ERROR;
     memcpy(xn, d->x, sizeof(xn));
     model_rk4(xn, d->u, h, d->substeps, &d->P);
     for (i = 0; i < N_STATES; i++) {
