@@ -266,6 +266,11 @@ def test_realistic_batch_equals_simulate_sampled_run_by_run(vehicle):
         sat = mixer_saturated(rp, r.law[:, :4])
         np.testing.assert_array_equal(res.log[i, :n, limit], sat.astype(float))
     assert worst == 0.0  # the same kernels in the same order: bit for bit
+    # the law's thrust bound at a hover reference (no reference acceleration, no drag
+    # feed-forward): T = m |u_p| <= m (g + sqrt(3) (M_p + M_v + M_i)), below the rotors' total
+    bound = params.m * (params.g + math.sqrt(3.0) * (params.M_p + params.M_v + params.M_i))
+    T = res.log[:, :, LOG_CHANNELS.index("T")]
+    assert np.nanmax(T) <= bound * (1.0 + 1e-12) and bound <= 4.0 * rp.f_max
     assert np.nansum(res.log[:, :, limit]) >= 5  # the rotors did hit their limits
     rigid = simulate_batch(X0[:, :13], traj, t_final=0.1, params=params)
     assert np.all(np.isnan(rigid.log[:, :, limit]))

@@ -41,7 +41,7 @@ def test_sphinx_build_has_no_warnings(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 0, err
     for page in ("index", "api", "theory/departures", "theory/frames", "theory/hybrid",
-                 "theory/parameters", "guide/cli"):
+                 "theory/parameters", "theory/saturation", "guide/cli"):
         assert (tmp_path / "html" / f"{page}.html").is_file(), page
 
 
@@ -64,10 +64,12 @@ def _sections(text: str) -> dict[str, str]:
     return dict(zip(parts[1::2], parts[2::2]))
 
 
-def test_departures_cite_existing_tests():
-    text = DEPARTURES.read_text(encoding="utf-8")
+@pytest.mark.parametrize("page, least", [(DEPARTURES, 10),
+                                         (DOCS / "theory" / "saturation.md", 2)])
+def test_theory_pages_cite_existing_tests(page, least):
+    text = page.read_text(encoding="utf-8")
     cited = CITATION.findall(text)
-    assert len(cited) >= 10
+    assert len(cited) >= least
     defined: dict[str, set[str]] = {}
     missing = []
     for fname, name in cited:
@@ -79,7 +81,7 @@ def test_departures_cite_existing_tests():
             defined[fname] = _defined_tests(path)
         if name not in defined[fname]:
             missing.append(f"tests/{fname}::{name}")
-    assert not missing, f"departures.md cites tests that do not exist: {missing}"
+    assert not missing, f"{page.name} cites tests that do not exist: {missing}"
 
 
 def test_every_implemented_departure_cites_a_test():
