@@ -22,20 +22,26 @@ The z component of ``F_B`` and the torque go through the kernel of eq (6) unchan
 the ideal plant's for the (saturated) command.
 
 Mixer saturation priority (per-rotor limits ``f_min = k_eta w_min^2``, ``f_max = k_eta
-w_max^2``; the desaturation order of PX4's multirotor mixer with air mode off, which keeps the
-vehicle's attitude control when the rotors run out at the top):
+w_max^2``), chosen by ``RotorcraftParams.mixer_priority``. ``"thrust"`` (the default):
 
-1. roll/pitch torque ``(tau_x, tau_y)`` first: scaled by the largest ``beta in [0, 1]`` for
-   which *some* collective thrust keeps every rotor within its limits (its direction is
-   kept; ``beta < 1`` only when the demanded rotor spread exceeds ``f_max - f_min``);
-2. collective thrust next: ``T`` is lowered to the largest value that delivers that
-   roll/pitch torque. It is never raised: a command below the range (near idle) keeps its
-   thrust (clipped to the zero-torque floor) and roll/pitch is scaled to what fits, so the
-   rotors never push harder than asked;
+1. collective thrust ``T`` is clipped to the range the rotors can give at zero torque and is
+   then always delivered exactly;
+2. roll/pitch torque ``(tau_x, tau_y)`` is scaled by the largest ``beta in [0, 1]`` that keeps
+   every rotor within its limits (its direction is kept);
 3. yaw torque ``tau_z`` gets what margin is left: scaled by the largest ``alpha in [0, 1]``.
 
-So yaw is shed first, then thrust, and roll/pitch last (except at idle); a command inside the
-limits passes unchanged (``beta = alpha = 1``, ``T`` exact).
+``"attitude"``, the order of PX4's multirotor mixer with air mode off:
+
+1. roll/pitch torque first: scaled by the largest ``beta in [0, 1]`` for which *some*
+   collective thrust keeps every rotor within its limits (``beta < 1`` only when the demanded
+   rotor spread exceeds ``f_max - f_min``);
+2. collective thrust next: lowered to the largest value that delivers that roll/pitch torque,
+   never raised (near idle the thrust is kept and roll/pitch scaled to what fits);
+3. yaw torque gets what margin is left (``alpha``).
+
+Either way yaw is shed first, and a command inside the limits passes unchanged (``beta =
+alpha = 1``, ``T`` exact). Which one a vehicle has is its firmware's choice; the law's own
+thrust stays below the rotors' total (docs: theory, saturation), so ``"thrust"`` never cuts it.
 
 Sensors: outputs are ``p + n_p``, ``v + n_v``, ``q_hat (x) (1, n_att / 2)`` normalised (``q_hat =
 q/|q|``; the state quaternion is continuous, so the output is sign-continuous), and the gyro
@@ -52,7 +58,7 @@ compiled RK4 stepper (the mixer is evaluated once per held command).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import control as ct
 import numpy as np
@@ -72,6 +78,7 @@ from .quadrotor import (
 )
 
 __all__ = [
+    "MIXER_PRIORITIES",
     "NOISE_NAMES",
     "N_REALISTIC_STATE",
     "NoiseParams",
@@ -104,7 +111,10 @@ _M, _G, _KNORM, _KETA, _KM, _TAUM, _KD, _KZ, _CDX, _CDY, _CDZ, _FMIN, _FMAX = ra
 _RPOS = 13  # 13..24: rotor hub positions r_i (m, body), row-major 4 x 3
 _DIR = 25   # 25..28: yaw reaction signs d_i
 _MIX = 29   # 29..44: mixer matrix A^-1, row-major 4 x 4: f = A^-1 (T, tau_x, tau_y, tau_z)
-N_PVEC = 45
+_PRIO = 45  # saturation priority: 0 thrust first, 1 attitude (roll/pitch) first
+N_PVEC = 46
+#: Saturation priorities of the mixer (``RotorcraftParams.mixer_priority``).
+MIXER_PRIORITIES = ("thrust", "attitude")
 
 
 # --------------------------------------------------------------------------------------------
@@ -182,6 +192,11 @@ class RotorcraftParams:
         Quaternion norm-stabiliser gain of eq (6)'s kernel (1/s), >= 0.
     rotor_pos : array_like, shape (4, 3), optional
         Explicit hub positions (m); default from ``layout`` and ``arm``.
+    mixer_priority : {"thrust", "attitude"}
+        What the mixer keeps when the rotors cannot deliver the command (module docstring):
+        ``"thrust"`` (default) the collective thrust, then roll/pitch, then yaw;
+        ``"attitude"`` roll/pitch, then thrust (lowered, never raised), then yaw -- PX4's
+        order with air mode off. The C FMU of this plant implements ``"thrust"``.
 
     Attributes
     ----------
@@ -211,6 +226,7 @@ class RotorcraftParams:
     g: float = DEFAULT_G
     k_norm: float = DEFAULT_K_NORM
     rotor_pos: np.ndarray | None = None
+    mixer_priority: str = "thrust"
     J_inv: np.ndarray = field(init=False, repr=False)
     rotor_positions: np.ndarray = field(init=False, repr=False)
     allocation: np.ndarray = field(init=False, repr=False)
@@ -224,6 +240,9 @@ class RotorcraftParams:
             put(self, name, _finite_positive(name, getattr(self, name)))
         for name in ("omega_min", "k_d", "k_z", "k_norm"):
             put(self, name, _finite_positive(name, getattr(self, name), allow_zero=True))
+        if self.mixer_priority not in MIXER_PRIORITIES:
+            raise ValueError(f"mixer_priority must be one of {MIXER_PRIORITIES}, got "
+                             f"{self.mixer_priority!r}")
         wmax = _finite_positive("omega_max", self.omega_max)
         if wmax <= self.omega_min:
             raise ValueError(f"omega_max must be > omega_min, got {wmax} <= {self.omega_min}")
@@ -331,9 +350,7 @@ class RotorcraftParams:
         RotorcraftParams
             The validated copy.
         """
-        names = ("mass", "J", "arm", "layout", "rotor_dirs", "k_eta", "k_m", "omega_min",
-                 "omega_max", "tau_m", "k_d", "k_z", "c_D", "g", "k_norm", "rotor_pos")
-        kw = {n: getattr(self, n) for n in names}
+        kw = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
         kw.update(changes)
         return type(self)(**kw)
 
@@ -355,7 +372,8 @@ class RotorcraftParams:
                      self.k_z, *self.c_D, self.f_min, self.f_max)
         P[_RPOS:_DIR] = self.rotor_positions.ravel()
         P[_DIR:_MIX] = self.rotor_dirs
-        P[_MIX:] = self.mixer.ravel()
+        P[_MIX:_PRIO] = self.mixer.ravel()
+        P[_PRIO] = float(self.mixer_priority == "attitude")
         return P
 
 
@@ -381,10 +399,41 @@ def _scale_into_limits(f, d, fmin, fmax):  # pragma: no cover - jit
 
 
 @njit(cache=True)
-def _mix_into(T, tx, ty, tz, P, f):  # pragma: no cover - jit
-    """Per-rotor thrusts ``f`` (N) for the command, with the saturation priority of the module
-    docstring: roll/pitch scaled by beta, then the thrust lowered into the range that leaves
-    it deliverable, then yaw scaled by alpha. Needs ``c_i = P[_MIX + 4 i] > 0`` (checked by
+def _mix_thrust_first(T, tx, ty, tz, P, f):  # pragma: no cover - jit
+    """Per-rotor thrusts ``f`` (N), ``mixer_priority="thrust"`` (module docstring): thrust
+    clipped, then roll/pitch scaled by beta, then yaw by alpha."""
+    fmin = P[_FMIN]
+    fmax = P[_FMAX]
+    tlo = -np.inf
+    thi = np.inf
+    for i in range(4):
+        c = P[_MIX + 4 * i]
+        if c > 0.0:
+            tlo = max(tlo, fmin / c)
+            thi = min(thi, fmax / c)
+        elif c < 0.0:
+            tlo = max(tlo, fmax / c)
+            thi = min(thi, fmin / c)
+    Tc = min(max(T, tlo), thi)
+    d = np.empty(4)
+    for i in range(4):
+        f[i] = P[_MIX + 4 * i] * Tc
+        d[i] = P[_MIX + 4 * i + 1] * tx + P[_MIX + 4 * i + 2] * ty
+    beta = _scale_into_limits(f, d, fmin, fmax)
+    for i in range(4):
+        f[i] = f[i] + beta * d[i]
+        d[i] = P[_MIX + 4 * i + 3] * tz
+    alpha = _scale_into_limits(f, d, fmin, fmax)
+    for i in range(4):
+        f[i] = min(max(f[i] + alpha * d[i], fmin), fmax)  # clip: rounding only
+    return beta, alpha
+
+
+@njit(cache=True)
+def _mix_attitude_first(T, tx, ty, tz, P, f):  # pragma: no cover - jit
+    """Per-rotor thrusts ``f`` (N), ``mixer_priority="attitude"`` (module docstring):
+    roll/pitch scaled by beta, then the thrust lowered into the range that leaves it
+    deliverable, then yaw scaled by alpha. Needs ``c_i = P[_MIX + 4 i] > 0`` (checked by
     :class:`RotorcraftParams`)."""
     fmin = P[_FMIN]
     fmax = P[_FMAX]
@@ -425,6 +474,15 @@ def _mix_into(T, tx, ty, tz, P, f):  # pragma: no cover - jit
     for i in range(4):
         f[i] = min(max(f[i] + alpha * d[i], fmin), fmax)  # clip: rounding only
     return beta, alpha
+
+
+@njit(cache=True)
+def _mix_into(T, tx, ty, tz, P, f):  # pragma: no cover - jit
+    """Per-rotor thrusts ``f`` (N) for the command with the plant's saturation priority
+    (``P[_PRIO]``: 0 thrust first, 1 attitude first); returns ``(beta, alpha)``."""
+    if P[_PRIO] > 0.5:
+        return _mix_attitude_first(T, tx, ty, tz, P, f)
+    return _mix_thrust_first(T, tx, ty, tz, P, f)
 
 
 @njit(cache=True)

@@ -34,6 +34,8 @@ from mrpquad_models.realistic import (
 )
 
 ARD = RotorcraftParams.ardrone2()
+#: The same vehicle with the attitude-first (PX4) saturation priority.
+ARD_ATT = ARD.replace(mixer_priority="attitude")
 HOVER_X13 = np.array([0.0, 0.0, 1.0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0])
 
 
@@ -131,6 +133,36 @@ def test_saturation_sheds_yaw_first():
                                   abs=1e-9)
 
 
+def test_saturation_scales_roll_pitch_keeps_thrust_and_direction():
+    """A roll/pitch demand beyond the limits: T exact, (tau_x, tau_y) scaled by the largest
+    feasible beta < 1 (direction kept); yaw then gets the largest alpha the remaining margin
+    allows -- all of it when its sign unloads the saturated rotor, none when it loads it."""
+    p = ARD
+    T = 4.5
+    for tz, alpha_expected in [(0.01, 1.0), (-0.01, 0.0)]:
+        tau = np.array([0.6, 0.3, tz])
+        f, beta, alpha = mix(p, T, tau)
+        w = wrench(p, f)
+        assert beta == pytest.approx(largest_feasible(p, lambda b, tau=tau: [T, *(b * tau[:2]),
+                                                                             0.0]), abs=1e-9)
+        assert 0.0 < beta < 1.0
+        assert w[0] == pytest.approx(T, abs=1e-12)
+        np.testing.assert_allclose(w[1:3], beta * tau[:2], rtol=0, atol=1e-12)
+        assert alpha == alpha_expected
+        assert w[3] == pytest.approx(alpha * tz, abs=1e-12)
+        assert alpha == 1.0 or np.isclose(f, [[p.f_min], [p.f_max]]).any()
+
+
+@pytest.mark.parametrize("T, level", [(50.0, "f_max"), (-3.0, "f_min")])
+def test_collective_thrust_clipped(T, level):
+    """T outside [4 f_min, 4 f_max]: every rotor at the limit, no torque (roll/pitch and yaw
+    have no margin)."""
+    p = ARD
+    f, beta, alpha = mix(p, T, [0.1, -0.1, 0.05])
+    np.testing.assert_allclose(f, getattr(p, level), rtol=0, atol=1e-15)
+    assert beta == pytest.approx(0.0, abs=1e-12) and alpha == pytest.approx(0.0, abs=1e-12)
+
+
 def _lp_reference(p, T, tau):
     """Independent reference of the saturation priority by a linear program (scipy's HiGHS
     on the independent allocation inverse): the largest roll/pitch scale beta for which some
@@ -162,7 +194,7 @@ def test_roll_pitch_kept_first_by_lowering_the_thrust():
     the collective thrust comes down so that the whole roll/pitch torque is delivered, to the
     largest thrust that allows it (linear-program reference); near idle the thrust is not
     raised and roll/pitch is scaled instead."""
-    p = ARD
+    p = ARD_ATT
     tau = np.array([0.08, -0.05, 0.0])
     T = 3.98 * p.f_max
     f, beta, _ = mix(p, T, tau)
@@ -185,7 +217,7 @@ def test_roll_pitch_beyond_the_rotor_spread_is_scaled_with_its_direction():
     """A roll/pitch demand no thrust can deliver: scaled by the largest feasible beta < 1
     (direction kept), the thrust moved into the one range that delivers it; yaw then gets
     the margin left, which is none: the rotor spread is used up."""
-    p = ARD
+    p = ARD_ATT
     for tz in (0.01, -0.01):
         tau = np.array([0.6, 0.3, tz])
         f, beta, alpha = mix(p, 4.5, tau)
@@ -202,7 +234,7 @@ def test_roll_pitch_beyond_the_rotor_spread_is_scaled_with_its_direction():
 def test_mixer_matches_the_linear_program_reference(layout):
     """300 random commands, inside and far outside the limits: beta, the delivered thrust and
     alpha equal the linear-program reference, every rotor stays inside its limits."""
-    p = ARD.replace(layout=layout)
+    p = ARD_ATT.replace(layout=layout)
     rng = np.random.default_rng(7)
     for _ in range(300):
         T = rng.uniform(-2.0, 5.0 * p.f_max)
@@ -218,13 +250,18 @@ def test_mixer_matches_the_linear_program_reference(layout):
         assert np.all(f >= p.f_min - 1e-15) and np.all(f <= p.f_max + 1e-15)
 
 
-@pytest.mark.parametrize("T, level", [(50.0, "f_max"), (-3.0, "f_min")])
-def test_collective_thrust_clipped(T, level):
-    """T outside [4 f_min, 4 f_max] with no torque: every rotor at the limit."""
-    p = ARD
-    f, beta, alpha = mix(p, T, [0.0, 0.0, 0.0])
-    np.testing.assert_allclose(f, getattr(p, level), rtol=0, atol=1e-15)
-    assert beta == 1.0 and alpha == 1.0
+def test_the_two_priorities_agree_inside_the_limits_and_bad_names_are_refused():
+    """Inside the limits both priorities deliver the command exactly; an unknown priority is
+    refused with the allowed names."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        T = rng.uniform(2.0, 5.0)
+        tau = rng.uniform(-0.02, 0.02, 3) * np.array([1, 1, 0.3])
+        f_t, _, _ = mix(ARD, T, tau)
+        f_a, _, _ = mix(ARD_ATT, T, tau)
+        np.testing.assert_allclose(f_a, f_t, rtol=0, atol=1e-13)
+    with pytest.raises(ValueError, match="mixer_priority must be one of"):
+        ARD.replace(mixer_priority="px4")
 
 
 def test_a_rotor_that_does_not_push_is_refused():

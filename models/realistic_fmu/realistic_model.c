@@ -155,44 +155,29 @@ static double scale_into_limits(const double f[4], const double d[4], double lo,
 
 void rl_mix(double T, double tx, double ty, double tz, const double *P, double f[4],
             double *beta_out, double *alpha_out) {
-    /* saturation priority: roll/pitch (beta), then the thrust lowered into the range that
-     * delivers it (never raised), then yaw (alpha); the mixer's thrust column is positive (checked in
-     * Python, RotorcraftParams) */
     const double lo = P[I_FMIN], hi = P[I_FMAX];
-    double tlo = -INFINITY, thi = INFINITY, tfloor = -INFINITY, Tc, c[4], d[4], beta = 1.0, alpha, v, k;
-    int i, j;
+    double tlo = -INFINITY, thi = INFINITY, Tc, d[4], beta, alpha, v;
+    int i;
     for (i = 0; i < 4; i++) {
-        c[i] = P[I_MIX + 4 * i];
-        d[i] = P[I_MIX + 4 * i + 1] * tx + P[I_MIX + 4 * i + 2] * ty;
-    }
-    for (i = 0; i < 4; i++) {
-        for (j = 0; j < 4; j++) {
-            k = d[j] / c[j] - d[i] / c[i];
-            if (k > 0.0) {
-                v = (hi / c[j] - lo / c[i]) / k;
-                if (v < beta) beta = v;
-            }
+        const double c = P[I_MIX + 4 * i];
+        if (c > 0.0) {
+            if (lo / c > tlo) tlo = lo / c;
+            if (hi / c < thi) thi = hi / c;
+        } else if (c < 0.0) {
+            if (hi / c > tlo) tlo = hi / c;
+            if (lo / c < thi) thi = lo / c;
         }
     }
-    if (0.0 > beta) beta = 0.0;
-    for (i = 0; i < 4; i++) {
-        v = (lo - beta * d[i]) / c[i];
-        if (v > tlo) tlo = v;
-        v = (hi - beta * d[i]) / c[i];
-        if (v < thi) thi = v;
-        v = lo / c[i];
-        if (v > tfloor) tfloor = v;
-    }
     Tc = T;
+    if (tlo > Tc) Tc = tlo;
     if (thi < Tc) Tc = thi;
-    if (Tc < tlo) { /* never raised: near idle, roll/pitch gives way */
-        if (tfloor > Tc) Tc = tfloor;
-        for (i = 0; i < 4; i++) f[i] = c[i] * Tc;
-        v = scale_into_limits(f, d, lo, hi);
-        if (v < beta) beta = v;
-    }
     for (i = 0; i < 4; i++) {
-        f[i] = c[i] * Tc + beta * d[i];
+        f[i] = P[I_MIX + 4 * i] * Tc;
+        d[i] = P[I_MIX + 4 * i + 1] * tx + P[I_MIX + 4 * i + 2] * ty;
+    }
+    beta = scale_into_limits(f, d, lo, hi);
+    for (i = 0; i < 4; i++) {
+        f[i] = f[i] + beta * d[i];
         d[i] = P[I_MIX + 4 * i + 3] * tz;
     }
     alpha = scale_into_limits(f, d, lo, hi);

@@ -37,6 +37,7 @@ typedef struct {
    Returns 0 on success; otherwise nonzero and a message naming the parameter in msg. */
 int rl_params_init(RealisticParams *R, const double prm[RL_NPARAM], char *msg, size_t msglen);
 
+/* mixer_priority "thrust" of models/realistic.py (the C FMU has only that one). */
 /* Per-rotor thrusts f (N) for the command with the saturation priority; returns beta in *beta,
    alpha in *alpha (may be NULL). */
 void rl_mix(double T, double tx, double ty, double tz, const double *P, double f[4],
