@@ -54,10 +54,12 @@ import numpy as np
 
 from .errors import ParameterError, ScenarioError
 from .params import ControllerParams
+from .scenario_schema import has_rotor_model as _has_rotor_model
+from .scenario_schema import validate_library
 from .signals import N_STATE
 from .simulate import initial_state
 from .trajectory import Trajectory, make_trajectory
-from .vehicles import Vehicle, list_vehicles, load_vehicle
+from .vehicles import list_vehicles, load_vehicle
 
 __all__ = [
     "GAIN_SETS",
@@ -73,6 +75,7 @@ __all__ = [
     "hover_scenario",
     "paper_scenario",
     "scenario_names",
+    "thrust_limits",
     "vehicle_gains",
 ]
 
@@ -99,9 +102,12 @@ def _table(library: str | None = None) -> dict:
     try:
         if library is None:
             with resources.files("mrpquad_ctrl").joinpath(_FILE).open("rb") as f:
-                return tomllib.load(f)
-        with open(library, "rb") as f:
-            return tomllib.load(f)
+                table = tomllib.load(f)
+        else:
+            with open(library, "rb") as f:
+                table = tomllib.load(f)
+        validate_library(table, library or _FILE)
+        return table
     except OSError as exc:
         raise ScenarioError(f"cannot read the scenario library {library}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
@@ -160,6 +166,10 @@ class Scenario:
         One sentence describing ``x0`` (recorded in run reports).
     noise_key : int
         The measurement-noise key of that single run (used where ``noise_std`` is set).
+    thrust_limits : (0, T_max) or None
+        The plant option of the rigid body: thrust applied clamped to ``[0, T_max]`` (N) for
+        every controller (the ``thrust_max`` field: a number, or a preset's rotor total
+        ``4 k_eta speed_max^2``); None: applied as commanded.
     """
 
     name: str
@@ -174,6 +184,7 @@ class Scenario:
     x0: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     initial_state_description: str = ""
     noise_key: int = field(default=0, repr=False)
+    thrust_limits: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.x0 is None:
@@ -272,7 +283,10 @@ def _draw_state(spec: dict, traj: Trajectory, rng: np.random.Generator) -> np.nd
             phi = rng.uniform(0.0, 2.0 * math.pi)
             ax = (math.cos(phi), math.sin(phi), 0.0)
         axis = np.asarray(ax, dtype=float) / np.linalg.norm(ax)
-        q = _qmul(qr, _axis_angle_quat(axis, math.radians(spec["angle_deg"])))
+        ang = spec["angle_deg"]
+        if isinstance(ang, list):  # a range: uniform per run
+            ang = rng.uniform(float(ang[0]), float(ang[1]))
+        q = _qmul(qr, _axis_angle_quat(axis, math.radians(ang)))
     else:
         raise ScenarioError(f"unknown attitude kind {att!r}")
     rate = spec.get("rate", [0.0, 0.0, 0.0])
@@ -312,8 +326,9 @@ def _library_scenario(name: str, library: str | None) -> Scenario:
 def _build(name: str, library: str | None, params: ControllerParams | None) -> Scenario:
     table = _table(library)
     if not isinstance(name, str) or name not in table:
-        raise ScenarioError(f"unknown scenario {name!r}; the library has (valid names): "
-                            f"{', '.join(table)}")
+        where = "the library" if library is None else f"scenario file {library}"
+        raise ScenarioError(f"unknown scenario {name!r}; {where} has the tables (valid "
+                            f"names): {', '.join(table)}")
     e = table[name]
     plant = e.get("plant", "rigid")
     if params is not None:
@@ -337,7 +352,31 @@ def _build(name: str, library: str | None, params: ControllerParams | None) -> S
         raise ScenarioError(f"scenario {name!r}: initial.mrp_set must be 1 or -1, got {h0!r}")
     return Scenario(name, e["description"], _trajectory(e, prm), prm, float(e["t_final"]),
                     plant, initial, noise, h0,
-                    initial_state_description=e.get("initial_description", ""))
+                    initial_state_description=e.get("initial_description", ""),
+                    thrust_limits=thrust_limits(e.get("thrust_max")))
+
+
+def thrust_limits(thrust_max: float | str | None) -> tuple[float, float] | None:
+    """The clamp ``(0, T_max)`` of a scenario's ``thrust_max`` field.
+
+    Parameters
+    ----------
+    thrust_max : float, str or None
+        ``T_max`` in N; or a vehicle preset with rotors, whose four rotors at full speed give
+        ``T_max = 4 k_eta speed_max^2`` (``"ardrone2"``: 7.6 N); None: no clamp.
+
+    Returns
+    -------
+    (0.0, T_max) or None
+    """
+    if thrust_max is None:
+        return None
+    if isinstance(thrust_max, str):
+        v = load_vehicle(thrust_max)
+        if not _has_rotor_model(v):
+            raise ScenarioError(f"thrust_max: vehicle {thrust_max!r} has no rotor limit")
+        return 0.0, float(len(v.rotor_positions) * v.k_eta * v.speed_max ** 2)
+    return 0.0, float(thrust_max)
 
 
 def get_scenario(name: str, params: ControllerParams | None = None, *,
@@ -471,11 +510,6 @@ def vehicle_gains(vehicle: str, gains: str = "vehicle") -> ControllerParams:
     if gains == "vehicle":
         return ControllerParams.for_vehicle(v)
     return ControllerParams().replace(m=v.mass, J=v.inertia_matrix)
-
-
-def _has_rotor_model(v: Vehicle) -> bool:
-    """A finite rotor speed limit and a rotor lag: what the realistic plant is built from."""
-    return math.isfinite(v.speed_max) and v.tau_m > 0.0
 
 
 def for_ideal_plant(params: ControllerParams) -> ControllerParams:

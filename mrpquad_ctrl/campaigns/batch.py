@@ -68,9 +68,10 @@ __all__ = ["CONTROLLERS", "LOG_CHANNELS", "STATUS_NAMES", "BatchController", "Ba
 #: ``2 acos |q_err,0|`` (rad, in [0, pi]); ``att_rate`` |w_e|, the body rate of E
 #: (``w - E^T w_d``, rad/s); ``T`` thrust command (N); ``tau_sq`` |tau|^2 (N^2 m^2);
 #: ``sat_p`` max_i |sigma_p,i| / M_p (saturation level of the position loop); ``h`` the MRP
-#: set applied; ``n_jumps`` switches so far. Commands are those held over the next interval.
+#: set applied; ``n_jumps`` switches so far; ``z`` the measured height (m). Commands are
+#: those held over the next interval (with a thrust clamp, the clamped thrust applied).
 LOG_CHANNELS: tuple[str, ...] = ("pos_err", "att_err", "att_rate", "T", "tau_sq", "sat_p",
-                                 "h", "n_jumps")
+                                 "h", "n_jumps", "z")
 N_LOG = len(LOG_CHANNELS)
 
 #: Per-run termination codes of :attr:`BatchResult.status`.
@@ -101,6 +102,7 @@ def _log_row(y, app, M_p, n_jumps, row):
     row[5] = max(abs(app[_SP]), abs(app[_SP + 1]), abs(app[_SP + 2])) / M_p
     row[6] = app[_H]
     row[7] = n_jumps
+    row[8] = y[2]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -116,7 +118,8 @@ def _batch_loop(step, log_row):
     function ``log_row`` (see :func:`batch_kernel`)."""
 
     def loop(X0, R, ref_of, P, par_of, rule_code, H0, max_jumps, n, dt, substeps, m, J, J_inv,
-             g, k_norm, noise_std, keys, every, n_out, LOG, LX, LU, status, last, njumps):
+             g, k_norm, noise_std, keys, every, n_out, LOG, LX, LU, status, last, njumps,
+             T_lo, T_hi):
         full = LX.shape[1] > 0
         for i in prange(X0.shape[0]):
             x = X0[i].copy()
@@ -140,6 +143,7 @@ def _batch_loop(step, log_row):
                     st, lst = (STATUS_BAD_START, -1) if k == 0 else (STATUS_DIVERGED, k - 1)
                     break
                 app = other if s & STEP_JUMPED else out
+                app[0] = min(max(app[0], T_lo), T_hi)  # the thrust clamp (+-inf: none)
                 mem[:] = mem_out
                 if full or k % every == 0:
                     log_row(y, app, Pi[_I_MP], mem[1], row)
@@ -238,6 +242,7 @@ def _kernel_row(app, pe, att, rate, sat, h, n_jumps, row):
 def _lee_log_row(y, app, M_p, n_jumps, row):
     """:data:`LOG_CHANNELS` of a :func:`lee_se3_kernel` output (no saturation, ``h = 1``)."""
     _kernel_row(app, _LEE_PE, _LEE_ATT, _LEE_EW, 0.0, 1.0, n_jumps, row)
+    row[8] = y[2]
 
 
 @njit(cache=True, error_model="numpy")
@@ -246,6 +251,7 @@ def _quat_log_row(y, app, M_p, n_jumps, row):
     output it embeds)."""
     sat = max(abs(app[_QH_SP]), abs(app[_QH_SP + 1]), abs(app[_QH_SP + 2])) / M_p
     _kernel_row(app, _QH_PE, _QH_ATT, _QH_WE, sat, app[_QH_H], n_jumps, row)
+    row[8] = y[2]
 
 
 def _lee_params(params: ControllerParams) -> np.ndarray:
@@ -365,13 +371,29 @@ def _params_stack(params, N: int, vector=ControllerParams.as_array
     return distinct, np.stack([np.asarray(vector(p), float) for p in distinct]), idx
 
 
+def _thrust_limits(limits) -> tuple[float, float]:
+    """The loop's clamp bounds of ``thrust_limits`` (None: -inf, inf, no clamp)."""
+    if limits is None:
+        return -math.inf, math.inf
+    try:
+        lo, hi = (float(v) for v in limits)
+    except (TypeError, ValueError):
+        raise ParameterError(f"thrust_limits must be two numbers (T_lo, T_hi) in N, got "
+                             f"{limits!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ParameterError(f"thrust_limits must be finite with T_lo < T_hi, got "
+                             f"({lo:g}, {hi:g})")
+    return lo, hi
+
+
 def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
                    references: np.ndarray | None = None, ref_index=None,
                    params: ControllerParams | list[ControllerParams] | None = None,
                    dt: float = 0.01, substeps: int = 10, controller: str = "mrp_hybrid",
                    h0=None, max_jumps: int = 100, log_every: int = 1, full_log: bool = False,
                    plant: PlantParams | None = None, noise_std=None,
-                   noise_keys=None) -> BatchResult:
+                   noise_keys=None, thrust_limits: tuple[float, float] | None = None
+                   ) -> BatchResult:
     """Simulate N sampled-data closed-loop runs together (compiled, parallel over runs).
 
     Parameters
@@ -409,6 +431,12 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     noise_keys : (N,) uint64 array, optional
         Per-run noise keys (required with ``noise_std``); the noise of run i is a pure
         function of ``noise_keys[i]`` and the sample index.
+    thrust_limits : (T_lo, T_hi), optional
+        Plant option: the thrust applied is the command clamped to ``[T_lo, T_hi]`` (N) for
+        every controller alike (an actuator that cannot give more or less), e.g.
+        ``(0, T_max)`` of the rotors; the logs (``T``, ``u``) hold the thrust applied.
+        Default: applied as commanded (the loop clamps to ``[-inf, inf]``, bit for bit the
+        command).
 
     Returns
     -------
@@ -487,11 +515,12 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     last = np.empty(N, np.int64)
     njumps = np.empty(N)
     assert P.shape[1] >= N_PARAM
+    T_lo, T_hi = _thrust_limits(thrust_limits)
     with _BATCH_LOCK:
         batch_kernel(spec.step, spec.log_row)(
             X, R, ref_of, P, par_of, RULE_CODES[rule], H0, max_jumps, n, dt, substeps, plant.m,
             plant.J, plant.J_inv, plant.g, plant.k_norm, ns, keys, log_every, spec.n_out, LOG,
-            LX, LU, status, last, njumps)
+            LX, LU, status, last, njumps, T_lo, T_hi)
     return BatchResult(ts[::log_every], LOG, status, last, njumps.astype(np.int64), dt,
                        log_every, controller, LX if full_log else None,
                        LU if full_log else None)

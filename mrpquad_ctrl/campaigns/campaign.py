@@ -45,8 +45,9 @@ from .metrics import METRIC_NAMES, batch_metrics, run_metrics
 __all__ = ["SIMULATORS", "CampaignResult", "run_campaign", "run_chunk", "summarize",
            "write_outputs"]
 
-#: Quantiles reported in ``summary.json``.
-QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+#: Quantiles reported in ``summary.json`` (with ``min`` and ``max``, the worst run either
+#: way).
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 #: Default runs per chunk (a task of the Dask backend; one batch launch locally).
 DEFAULT_CHUNK = 250
 #: Default runs per chunk of a continuous campaign (a thread's unit of work).
@@ -72,6 +73,10 @@ class CampaignResult:
         Horizon (s).
     simulator : {"sampled", "continuous"}
         Which simulator ran (see the module notes).
+    thrust_limits : (0, T_max) or None
+        The scenario's thrust clamp (:attr:`~mrpquad_ctrl.scenarios.Scenario.thrust_limits`).
+    plant : str
+        The scenario's plant (``"rigid"`` or ``"realistic:<vehicle>"``).
     """
 
     scenario: str
@@ -82,6 +87,8 @@ class CampaignResult:
     x0: np.ndarray
     t_final: float
     simulator: str = "sampled"
+    thrust_limits: tuple[float, float] | None = None
+    plant: str = "rigid"
 
     def success_rate(self, controller: str) -> float:
         """Fraction of successful runs (see :mod:`.metrics`).
@@ -121,14 +128,23 @@ def _grid_rows(t: np.ndarray, dt: float, K: int) -> np.ndarray:
     return rows[:missing[0]] if missing.size else rows
 
 
-def _runs_metrics(results, params, t_final: float, dt: float) -> dict[str, np.ndarray]:
+def _runs_metrics(results, params, t_final: float, dt: float, rotors=None
+                  ) -> dict[str, np.ndarray]:
     """:func:`run_metrics` of one-run :class:`~mrpquad_ctrl.simulate.SimResult` s on the
-    ``dt`` grid (NaN after a run stopped)."""
+    ``dt`` grid (NaN after a run stopped); with ``rotors`` (the realistic plant's
+    :class:`~mrpquad_models.realistic.RotorcraftParams`) also the ``at_rotor_limit``
+    channel: the held command saturates the mixer
+    (:func:`~mrpquad_models.realistic.mixer_saturated`)."""
     K = round(t_final / dt) + 1
     cols: dict[str, list] = {}
     for res in results:
         rows = _grid_rows(res.t, dt, K)
         ch = _one_run_channels(res, params, rows)
+        if rotors is not None:
+            from mrpquad_models.realistic import mixer_saturated
+
+            ch["at_rotor_limit"] = mixer_saturated(rotors, res.law[rows, 0:4])[None].astype(
+                float)
         for c, v in ch.items():
             pad = np.full((1, K), np.nan)
             pad[0, :rows.size] = v[0]
@@ -157,7 +173,7 @@ def _run_one_path(sc: Scenario, controller: str, X0: np.ndarray, t_final: float,
     cl = closed_loop_iosys(sc.trajectory, sc.params, plant=realistic_iosys(rp))
     results = [simulate_sampled(cl, realistic_initial_state(x0, rp), t_final, dt=dt,
                                 substeps=substeps) for x0 in X0]
-    return _runs_metrics(results, sc.params, t_final, dt)
+    return _runs_metrics(results, sc.params, t_final, dt, rotors=rp)
 
 
 def check_continuous(sc: Scenario, controller: str) -> None:
@@ -197,7 +213,17 @@ def _run_continuous(sc: Scenario, X0: np.ndarray, t_final: float, dt: float
 
     cl = closed_loop_iosys(sc.trajectory, sc.params)
     results = [simulate_hybrid(cl, x0, t_final, h0=sc.mrp_set, log_dt=dt) for x0 in X0]
-    return _runs_metrics(results, sc.params, t_final, dt)
+    m = _runs_metrics(results, sc.params, t_final, dt)
+    if sc.thrust_limits is not None:  # the continuous loop has no clamp: it must not bind
+        lo, hi = sc.thrust_limits
+        bad = np.flatnonzero((m["thrust_min"] < lo) | (m["thrust_max"] > hi))
+        if bad.size:
+            raise ParameterError(
+                f"scenario {sc.name!r} clamps the thrust to [{lo:g}, {hi:g}] N, which the "
+                f"continuous simulator does not model, and {bad.size} run(s) commanded thrust "
+                f"outside it (e.g. [{m['thrust_min'][bad[0]]:.4g}, "
+                f"{m['thrust_max'][bad[0]]:.4g}] N); use --simulator sampled")
+    return m
 
 
 def run_chunk(scenario: Scenario, controller: str, X0: np.ndarray, keys: np.ndarray,
@@ -238,7 +264,8 @@ def run_chunk(scenario: Scenario, controller: str, X0: np.ndarray, keys: np.ndar
         return _run_one_path(sc, controller, X0, t_final, dt, substeps)
     res = simulate_batch(X0, sc.trajectory, t_final=t_final, params=sc.params, dt=dt,
                          substeps=substeps, controller=controller, log_every=log_every,
-                         h0=sc.mrp_set, noise_std=sc.noise_std, noise_keys=keys)
+                         h0=sc.mrp_set, noise_std=sc.noise_std, noise_keys=keys,
+                         thrust_limits=sc.thrust_limits)
     return batch_metrics(res)
 
 
@@ -381,14 +408,18 @@ def run_campaign(scenario: str | Scenario, controllers, runs: int, seed: int = 0
     metrics = {c: {k: np.concatenate([results[c, s.start][k] for s in parts])
                    for k in METRIC_NAMES} for c in controllers}
     return CampaignResult(sc.name, int(seed), int(runs), controllers, metrics, X0, tf,
-                          simulator)
+                          simulator, sc.thrust_limits, sc.plant)
 
 
-def _q(v: np.ndarray) -> dict[str, float | None]:
+def _q(v: np.ndarray) -> dict[str, float | int | None]:
+    n = int(np.isfinite(v).sum())
     v = v[np.isfinite(v)]
     if v.size == 0:
-        return {f"q{round(q * 100):02d}": None for q in QUANTILES}
-    return {f"q{round(q * 100):02d}": float(x) for q, x in zip(QUANTILES, np.quantile(v, QUANTILES))}
+        return {**{f"q{round(q * 100):02d}": None for q in QUANTILES}, "min": None,
+                "max": None, "n": 0}
+    return {**{f"q{round(q * 100):02d}": float(x)
+               for q, x in zip(QUANTILES, np.quantile(v, QUANTILES))},
+            "min": float(v.min()), "max": float(v.max()), "n": n}
 
 
 def summarize(res: CampaignResult) -> dict:
@@ -408,6 +439,11 @@ def summarize(res: CampaignResult) -> dict:
            "runs": res.runs, "t_final": res.t_final, "simulator": res.simulator,
            "success_definition": "reached t_final, final |p~| < 5 cm and attitude error "
                                  "< 5 deg (mrpquad_ctrl.campaigns.metrics)",
+           "quantiles_over": "the runs where the metric has a value (n; e.g. settle_time: "
+                             "the runs that settled); min/max: the extremes",
+           "plant": res.plant,
+           "thrust_limits": (None if res.thrust_limits is None
+                             else list(res.thrust_limits)),
            "controllers": {}}
     for c in res.controllers:
         m = res.metrics[c]

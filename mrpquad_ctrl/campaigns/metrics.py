@@ -21,6 +21,20 @@ common time grid ``t``. Conventions:
   ``excess_rotation`` is their difference (rad).
 * **Saturation**: time with ``max_i |sigma_p,i| > 0.9 M_p`` (as ``sat_p_active_until`` of
   :func:`mrpquad_ctrl.metrics.tracking_metrics`).
+* **Altitude loss** ``altitude_loss`` (needs the ``z`` channel): the lowest height below the
+  start, ``max(0, z(0) - min_t z(t))`` over the run's logged rows (m).
+* **Excursion**: ``max_pos_err``, the largest distance from the reference ``max_t |p~|`` (m).
+* **Time to upright** ``time_upright``: the first time the attitude error is below
+  ``upright_deg`` (30 deg), by linear interpolation between the last row at or above it and
+  the first row below; 0 if it starts below; NaN if it never gets there.
+* **Shares of the run's duration** (held values, as the integrals above, over the logged
+  duration): ``negative_thrust_share`` with the thrust ``T < 0`` (no rotor can make it; with
+  the campaign's thrust clamp it is 0 by construction), ``rotor_limit_share`` with the mixer
+  saturated (some rotor command clipped at a limit; the ``at_rotor_limit`` channel of the
+  realistic plant) -- NaN for the rigid body, which has no rotors.
+* **Set switches** ``set_switches``: changes of the applied MRP set ``h`` between consecutive
+  logged rows -- the jumps of the hybrid law, and the chattering of the memoryless one
+  (whose ``n_jumps`` is 0: it has no memory to jump).
 * **success** (the campaign's definition): the run reached ``t_final`` (no divergence, no
   jump cap) and at ``t_final`` the position error is below ``success_pos`` (5 cm) and the
   attitude error below ``success_att_deg`` (5 deg).
@@ -38,8 +52,12 @@ METRIC_NAMES: dict[str, str] = {
     "max_att_err": "deg", "final_att_err": "deg", "initial_att_err": "rad",
     "rotation_travelled": "rad", "excess_rotation": "rad", "n_jumps": "",
     "int_T2": "N^2 s", "int_tau2": "N^2 m^2 s", "time_saturated": "s", "thrust_min": "N",
-    "thrust_max": "N", "completed": "", "success": "",
+    "thrust_max": "N", "altitude_loss": "m", "time_upright": "s",
+    "negative_thrust_share": "", "rotor_limit_share": "", "set_switches": "",
+    "completed": "", "success": "",
 }
+#: Attitude error below which a run counts as upright (deg; ``time_upright``).
+UPRIGHT_DEG = 30.0
 
 
 def _last_valid(a: np.ndarray) -> np.ndarray:
@@ -74,10 +92,35 @@ def _settle(t: np.ndarray, e: np.ndarray, tol: float) -> np.ndarray:
     return out
 
 
+def _first_below(t: np.ndarray, a: np.ndarray, level: float) -> np.ndarray:
+    """First time each row of ``a`` is below ``level``, interpolated linearly between the
+    row before and the first row below; 0 if the first row is below; NaN if none is."""
+    N = a.shape[0]
+    below = np.isfinite(a) & (a < level)
+    k = np.argmax(below, axis=1)
+    out = np.full(N, np.nan)
+    hit = below.any(axis=1)
+    out[hit & (k == 0)] = 0.0
+    mid = hit & (k > 0)
+    rows, km = np.flatnonzero(mid), k[mid]
+    a0, a1 = a[rows, km - 1], a[rows, km]
+    frac = np.where(a0 > a1, (a0 - level) / np.where(a0 > a1, a0 - a1, 1.0), 1.0)
+    out[mid] = t[km - 1] + np.clip(frac, 0.0, 1.0) * (t[km] - t[km - 1])
+    return out
+
+
+def _share(t: np.ndarray, valid: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Held share of the logged duration where ``f`` (0/1) holds (NaN rows: no duration)."""
+    dur = _held_integral(t, np.where(valid, 1.0, np.nan))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(dur > 0, _held_integral(t, np.where(valid, f, np.nan))
+                        / np.where(dur > 0, dur, 1.0), np.nan)
+
+
 def run_metrics(t: np.ndarray, channels: dict[str, np.ndarray], completed: np.ndarray,
                 n_jumps: np.ndarray, *, settle_tol: float = 0.05, sat_level: float = 0.9,
-                success_pos: float = 0.05, success_att_deg: float = 5.0
-                ) -> dict[str, np.ndarray]:
+                success_pos: float = 0.05, success_att_deg: float = 5.0,
+                upright_deg: float = UPRIGHT_DEG) -> dict[str, np.ndarray]:
     """Metrics of N runs from their logged channels.
 
     Parameters
@@ -86,11 +129,14 @@ def run_metrics(t: np.ndarray, channels: dict[str, np.ndarray], completed: np.nd
         Logged times (s).
     channels : dict of (N, K) arrays
         At least ``pos_err``, ``att_err`` (rad), ``att_rate``, ``T``, ``tau_sq``, ``sat_p``
-        (:data:`~mrpquad_ctrl.campaigns.batch.LOG_CHANNELS`), NaN after a run stopped.
+        (:data:`~mrpquad_ctrl.campaigns.batch.LOG_CHANNELS`), NaN after a run stopped;
+        optional: ``z`` (height, m; without it ``altitude_loss`` is NaN), ``h`` (the MRP set
+        applied; without it ``set_switches`` is NaN) and ``at_rotor_limit`` (1 where the
+        mixer is saturated; without it -- the rigid body -- ``rotor_limit_share`` is NaN).
     completed : (N,) bool array
         Runs that reached ``t_final``.
     n_jumps : (N,) int array
-    settle_tol, sat_level, success_pos, success_att_deg : float
+    settle_tol, sat_level, success_pos, success_att_deg, upright_deg : float
         See the module notes.
 
     Returns
@@ -150,11 +196,39 @@ def run_metrics(t: np.ndarray, channels: dict[str, np.ndarray], completed: np.nd
                                                      np.nan).astype(float)),
         "thrust_min": fmin(T),
         "thrust_max": fmax(T),
+        "altitude_loss": _altitude_loss(channels, has),
+        "time_upright": _first_below(t, att, upright_deg),
+        "negative_thrust_share": _share(t, np.isfinite(T), (T < 0.0).astype(float)),
+        "rotor_limit_share": _optional_share(t, channels, "at_rotor_limit", N),
+        "set_switches": _set_switches(channels, N),
         "completed": completed.astype(float),
     }
     out["success"] = (completed & (out["final_pos_err"] < success_pos)
                       & (out["final_att_err"] < success_att_deg)).astype(float)
     return out
+
+
+def _altitude_loss(channels: dict, has: np.ndarray) -> np.ndarray:
+    if "z" not in channels:
+        return np.full(has.shape, np.nan)
+    z = np.asarray(channels["z"], dtype=float)
+    low = np.nanmin(np.where(np.isfinite(z), z, np.inf), axis=1)
+    return np.where(has & np.isfinite(z[:, 0]), np.maximum(0.0, z[:, 0] - low), np.nan)
+
+
+def _optional_share(t: np.ndarray, channels: dict, key: str, N: int) -> np.ndarray:
+    if key not in channels:
+        return np.full(N, np.nan)
+    f = np.asarray(channels[key], dtype=float)
+    return _share(t, np.isfinite(f), f)
+
+
+def _set_switches(channels: dict, N: int) -> np.ndarray:
+    if "h" not in channels:
+        return np.full(N, np.nan)
+    h = np.asarray(channels["h"], dtype=float)
+    pair = np.isfinite(h[:, 1:]) & np.isfinite(h[:, :-1])
+    return np.sum(pair & (h[:, 1:] != h[:, :-1]), axis=1).astype(float)
 
 
 def batch_metrics(res, **kw) -> dict[str, np.ndarray]:

@@ -10,8 +10,13 @@ from .sweep import run_and_write
 __all__ = ["format_library", "run"]
 
 
-def format_library() -> str:
+def format_library(library=None) -> str:
     """The scenario library, one ``name  plant  description`` line per scenario.
+
+    Parameters
+    ----------
+    library : str or Path, optional
+        A scenario file of the library's schema (default: the packaged library).
 
     Returns
     -------
@@ -19,7 +24,8 @@ def format_library() -> str:
     """
     from ..scenarios import get_scenario, scenario_names
 
-    rows = [(n, get_scenario(n).plant, get_scenario(n).description) for n in scenario_names()]
+    rows = [(n, get_scenario(n, library=library).plant,
+             get_scenario(n, library=library).description) for n in scenario_names(library)]
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     return "\n".join(f"{n.ljust(w0)}  {p.ljust(w1)}  {d}" for n, p, d in rows)
@@ -39,6 +45,6 @@ def run(args: argparse.Namespace) -> int:
         The exit status.
     """
     if args.list:
-        print(format_library())
+        print(format_library(args.scenario_file))
         return 0
     return run_and_write(args, 1)

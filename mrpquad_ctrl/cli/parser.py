@@ -383,8 +383,17 @@ _DEFAULT_CONTROLLERS = "mrp_hybrid,mrp_memoryless,mrp_noswitch"
 
 
 def _add_campaign_options(p, runs: bool) -> None:
-    p.add_argument("--scenario", default="global",
-                   help=f"{_SCENARIO_HELP}; default: global")
+    p.add_argument("--scenario", default=None,
+                   help=f"{_SCENARIO_HELP}, or a table of --scenario-file; default: global "
+                        f"(with --scenario-file: its only table)")
+    p.add_argument("--scenario-file", type=in_path, default=None, metavar="FILE.toml",
+                   help="a scenario library of one's own (the library's schema, one or more "
+                        "named tables: docs/guide/scenarios.md), read instead of the "
+                        "packaged one")
+    p.add_argument("--thrust-clamp", choices=("scenario", "on", "off"), default="scenario",
+                   help="clamp the rigid body's thrust to [0, T_max] for every controller: "
+                        "as the scenario says (default; thrust_max), on (T_max of the "
+                        "scenario, else of the AR.Drone 2 rotors, 7.6 N) or off")
     p.add_argument("--controllers", default=_DEFAULT_CONTROLLERS, metavar="A,B,...",
                    help=f"comma-separated controller names (default: {_DEFAULT_CONTROLLERS})")
     p.add_argument("--out", type=out_path, metavar="DIR",
@@ -413,7 +422,8 @@ def _add_compare(sub) -> None:
         description="Run a scenario of the library once per controller (run 0 of seed K) "
                     "and write the metrics table, runs.csv/parquet, summary.json and "
                     "figures. --list prints the library.")
-    p.add_argument("--list", action="store_true", help="list the scenario library and exit")
+    p.add_argument("--list", action="store_true",
+                   help="list the scenario library (or --scenario-file's tables) and exit")
     _add_campaign_options(p, runs=False)
     p.set_defaults(func=_handler("compare"))
 

@@ -20,7 +20,7 @@ from .checks import finite_number
 from .output import check_destination, staged_folder
 
 __all__ = ["MAX_HOURS", "MEMORY_SHARE", "campaign_estimate", "connect_scheduler",
-           "controller_names", "run", "run_and_write"]
+           "controller_names", "resolve_scenario", "run", "run_and_write"]
 
 #: Longest campaign accepted, by the up-front estimate (hours of wall time).
 MAX_HOURS = 24.0
@@ -64,19 +64,46 @@ def controller_names(text: str) -> list[str]:
     return names
 
 
+#: Columns of the CLI table: header, metric, summary statistic (q50 median, q95, q99, max
+#: the worst run). Excursion is ``max_pos_err``, the largest distance from the reference.
+TABLE_COLUMNS = (
+    ("settle q50/q95 (s)", "settle_time", ("q50", "q95")),
+    ("excursion q50/q99/max (m)", "max_pos_err", ("q50", "q99", "max")),
+    ("alt. loss q99 (m)", "altitude_loss", ("q99",)),
+    ("upright q50/q95 (s)", "time_upright", ("q50", "q95")),
+    ("excess rot. q50 (rad)", "excess_rotation", ("q50",)),
+    ("jumps/switches q50", None, ()),
+    ("T<0 share q99", "negative_thrust_share", ("q99",)),
+    ("rotor-limit share q99", "rotor_limit_share", ("q99",)),
+)
+
+
 def _table(summary: dict) -> str:
-    rows = [("controller", "success", "settle q50 (s)", "excess rot. q50 (rad)",
-             "max att q95 (deg)")]
+    def f(v):
+        return "-" if v is None else f"{v:.3g}"
+
+    rows = [("controller", "success", *(h for h, _, _ in TABLE_COLUMNS))]
     for c, d in summary["controllers"].items():
         m = d["metrics"]
-
-        def f(v):
-            return "-" if v is None else f"{v:.3g}"
-
-        rows.append((c, f"{100 * d['success_rate']:.1f} %", f(m["settle_time"]["q50"]),
-                     f(m["excess_rotation"]["q50"]), f(m["max_att_err"]["q95"])))
+        cells = []
+        for _, key, stats in TABLE_COLUMNS:
+            if key is None:
+                cells.append(f"{f(m['n_jumps']['q50'])}/{f(m['set_switches']['q50'])}")
+            else:
+                cells.append("/".join(f(m[key][s]) for s in stats))
+        rows.append((c, f"{100 * d['success_rate']:.1f} %", *cells))
     w = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in rows)
+    lines = ["  ".join(c.ljust(w[i]) for i, c in enumerate(r)).rstrip() for r in rows]
+    lim, plant = summary.get("thrust_limits"), summary.get("plant", "rigid")
+    if plant != "rigid":
+        how = f"limited by the rotors of the {plant} plant (mixer)"
+    elif lim is None:
+        how = "applied as commanded (no clamp)"
+    else:
+        how = f"clamped to [{lim[0]:g}, {lim[1]:.3g}] N for every controller"
+    lines.append(f"thrust {how}; '-': no run has a value (rotor limits: realistic plant "
+                 f"only)")
+    return "\n".join(lines)
 
 
 def _available_memory() -> float:
@@ -201,6 +228,56 @@ def _check_limits(sc, simulator: str, runs: int, controllers: int, t_final: floa
                        f"larger --scheduler cluster")
 
 
+#: T_max of ``--thrust-clamp on`` for a rigid scenario without ``thrust_max``: the rotors of
+#: the AR.Drone 2 preset, whose mass (0.46 kg) the paper's vehicle has.
+DEFAULT_CLAMP_VEHICLE = "ardrone2"
+
+
+def resolve_scenario(args: argparse.Namespace):
+    """The scenario of ``--scenario`` / ``--scenario-file`` with ``--thrust-clamp`` applied.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``scenario`` (None: ``global``, or the file's only table), ``scenario_file`` (None:
+        the packaged library) and ``thrust_clamp`` (``scenario``, ``on`` or ``off``).
+
+    Returns
+    -------
+    mrpquad_ctrl.scenarios.Scenario
+
+    Raises
+    ------
+    CLIError
+        A file of several tables without ``--scenario``, or a clamp asked of a realistic
+        plant; a :class:`~mrpquad_ctrl.errors.ScenarioError` names the field of a bad file.
+    """
+    import dataclasses
+
+    from ..scenarios import get_scenario, scenario_names, thrust_limits
+
+    lib, name = args.scenario_file, args.scenario
+    if name is None and lib is None:
+        name = "global"
+    elif name is None:
+        names = scenario_names(lib)
+        if len(names) != 1:
+            raise CLIError(f"--scenario-file {lib} holds {len(names)} scenarios "
+                           f"({', '.join(names)}): pick one with --scenario NAME")
+        name = names[0]
+    sc = get_scenario(name, library=lib)
+    clamp = getattr(args, "thrust_clamp", "scenario")
+    if clamp == "scenario":
+        return sc
+    if sc.vehicle is not None:
+        raise CLIError(f"--thrust-clamp {clamp}: scenario {sc.name!r} flies the realistic "
+                       f"plant {sc.plant}, whose rotors limit the thrust themselves; "
+                       f"use --thrust-clamp scenario")
+    limits = None if clamp == "off" else (sc.thrust_limits
+                                          or thrust_limits(DEFAULT_CLAMP_VEHICLE))
+    return dataclasses.replace(sc, thrust_limits=limits)
+
+
 def run_and_write(args: argparse.Namespace, runs: int, scheduler: str | None = None,
                   chunk: int | None = None, workers: int | None = None) -> int:
     """Validate, run the campaign, write the outputs, print the table; the exit status.
@@ -224,12 +301,11 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler: str | None = N
         0 done; 1 a success rate below ``--min-success``.
     """
     from ..campaigns.campaign import run_campaign, write_outputs
-    from ..scenarios import get_scenario
 
     if args.out is None:
         raise CLIError("--out DIR is required")
     names = controller_names(args.controllers)
-    sc = get_scenario(args.scenario)
+    sc = resolve_scenario(args)
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     tf = (None if args.t_final is None

@@ -1,0 +1,316 @@
+"""Campaign metrics against closed forms, the thrust clamp, the scenario-file schema and the
+library's hybrid-memory scenarios (issue 16, parts 3 and 5)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import mrpquad_ctrl as mq
+from mrpquad_ctrl.campaigns.batch import CONTROLLERS, simulate_batch
+from mrpquad_ctrl.campaigns.campaign import run_campaign
+from mrpquad_ctrl.campaigns.metrics import run_metrics
+from mrpquad_ctrl.cli import main
+from mrpquad_ctrl.errors import ParameterError, ScenarioError
+from mrpquad_ctrl.params import ControllerParams
+from mrpquad_ctrl.scenarios import get_scenario, scenario_names
+from mrpquad_ctrl.trajectory import Hover
+from mrpquad_ctrl.vehicles import list_vehicles, load_vehicle
+
+
+def _channels(t: np.ndarray, **over) -> dict[str, np.ndarray]:
+    K = t.size
+    base = {"pos_err": np.full(K, 0.01), "att_err": np.zeros(K), "att_rate": np.zeros(K),
+            "T": np.full(K, 5.0), "tau_sq": np.zeros(K), "sat_p": np.zeros(K)}
+    base.update(over)
+    return {k: np.asarray(v, float).reshape(1, K) for k, v in base.items()}
+
+
+def _m(t, **over):
+    return run_metrics(t, _channels(t, **over), np.array([True]), np.array([0]))
+
+
+# ------------------------------------------------------------------ metrics, closed forms
+
+def test_altitude_loss_is_the_lowest_height_below_the_start():
+    t = np.linspace(0.0, 6.0, 61)  # z = (t - 3)^2 - 3: starts at 6, lowest -3 at t = 3
+    assert _m(t, z=(t - 3.0) ** 2 - 3.0)["altitude_loss"][0] == pytest.approx(9.0)
+    assert _m(t, z=1.0 + t)["altitude_loss"][0] == 0.0  # climbing: nothing lost
+    assert np.isnan(_m(t)["altitude_loss"][0])  # no height channel: no value
+    z = (t - 3.0) ** 2 - 3.0
+    z[31:] = np.nan  # stopped at t = 3.0 (NaN after the stop)
+    assert _m(t, z=z)["altitude_loss"][0] == pytest.approx(9.0)
+
+
+def test_time_upright_interpolates_the_30_degree_crossing():
+    t = np.arange(10.0)
+    lin = np.radians(90.0 - 10.0 * t)  # 90 deg falling 10 deg/s: 30 deg at t = 6 s
+    assert _m(t, att_err=np.clip(lin, 0.0, None))["time_upright"][0] == pytest.approx(6.0)
+    # a crossing between samples: 45 deg at t = 2, 25 deg at t = 3 -> 30 deg at 2.75 s
+    a = np.radians(np.r_[90.0, 60.0, 45.0, 25.0, np.zeros(6)])
+    assert _m(t, att_err=a)["time_upright"][0] == pytest.approx(2.75)
+    assert _m(t, att_err=np.radians(np.full(10, 10.0)))["time_upright"][0] == 0.0
+    assert np.isnan(_m(t, att_err=np.radians(np.full(10, 170.0)))["time_upright"][0])
+
+
+def test_excursion_is_the_largest_distance_from_the_reference():
+    t = np.linspace(0.0, 4.0, 401)
+    e = 2.0 * t * np.exp(-t)  # largest 2/e at t = 1 (on the grid)
+    assert _m(t, pos_err=e)["max_pos_err"][0] == pytest.approx(2.0 / math.e, rel=1e-12)
+
+
+def test_negative_thrust_and_rotor_limit_shares_of_the_duration():
+    t = np.linspace(0.0, 10.0, 10001)
+    m = _m(t, T=np.cos(2.0 * math.pi * t / 10.0),  # negative on (2.5, 7.5): half the time
+           at_rotor_limit=(t < 2.5).astype(float))
+    assert m["negative_thrust_share"][0] == pytest.approx(0.5, abs=2e-3)
+    assert m["rotor_limit_share"][0] == pytest.approx(0.25, abs=2e-3)
+    assert np.isnan(_m(t)["rotor_limit_share"][0])  # the rigid body: no rotors, no value
+    T = np.where(t < 4.0, -1.0, 5.0)
+    T[6001:] = np.nan  # stopped at 6 s: 4 of the 6 logged seconds negative
+    assert _m(t, T=T)["negative_thrust_share"][0] == pytest.approx(4.0 / 6.0, abs=2e-3)
+
+
+def test_set_switches_count_the_changes_of_the_applied_set():
+    t = np.arange(8.0)
+    h = np.array([1, 1, -1, -1, 1, -1, -1, np.nan])
+    assert _m(t, h=h)["set_switches"][0] == 3.0
+    assert np.isnan(_m(t)["set_switches"][0])
+
+
+# ------------------------------------------------------------------ thrust clamp
+
+def _demanding_starts() -> np.ndarray:
+    """Upside down, tumbling, falling fast: starts where an unclamped law leaves [0, 7.6 N]."""
+    out = []
+    for ang, w, v in ((180.0, (0.0, 0.0, 0.0), (0.0, 0.0, -5.0)),
+                      (150.0, (8.0, -3.0, 2.0), (3.0, 0.0, 4.0)),
+                      (100.0, (0.0, 9.0, 0.0), (0.0, 0.0, -5.0))):
+        a = math.radians(ang)
+        out.append(mq.initial_state(p=(0.5, -0.5, 1.0), v=v, w=w,
+                                    q=(math.cos(a / 2), math.sin(a / 2), 0.0, 0.0)))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
+def test_thrust_clamp_is_honoured_by_every_controller(controller):
+    traj = Hover(position=(0.0, 0.0, 1.0))
+    X0 = _demanding_starts()
+    lim = (0.0, 7.6)
+    kw = {"t_final": 2.0, "controller": controller, "full_log": True, "h0": 1}
+    free = simulate_batch(X0, traj, **kw)
+    res = simulate_batch(X0, traj, thrust_limits=lim, **kw)
+    T = res.u[..., 0][np.isfinite(res.u[..., 0])]
+    assert T.size and T.min() >= lim[0] and T.max() <= lim[1]
+    logged = res.channel("T")[np.isfinite(res.channel("T"))]
+    assert logged.min() >= lim[0] and logged.max() <= lim[1]
+    Tf = free.u[..., 0]
+    if np.nanmin(Tf) >= lim[0] and np.nanmax(Tf) <= lim[1]:
+        # never binding: the clamp changes nothing, bit for bit
+        assert np.array_equal(free.x, res.x, equal_nan=True)
+    else:
+        assert not np.array_equal(free.x, res.x, equal_nan=True)
+
+
+def test_lee_se3_needs_negative_thrust_that_the_clamp_takes_away():
+    traj = Hover(position=(0.0, 0.0, 1.0))
+    X0 = _demanding_starts()
+    free = simulate_batch(X0, traj, t_final=2.0, controller="lee_se3")
+    assert np.nanmin(free.channel("T")) < -1.0  # what no rotor can give
+    from mrpquad_ctrl.campaigns.metrics import batch_metrics
+
+    assert batch_metrics(free)["negative_thrust_share"].max() > 0.0
+    res = simulate_batch(X0, traj, t_final=2.0, controller="lee_se3", thrust_limits=(0, 7.6))
+    assert np.all(batch_metrics(res)["negative_thrust_share"] == 0.0)
+
+
+def test_thrust_limits_are_checked():
+    traj = Hover(position=(0.0, 0.0, 1.0))
+    for bad in ((5.0, 1.0), (0.0, math.inf), "high", (1.0,)):
+        with pytest.raises(ParameterError, match="thrust_limits"):
+            simulate_batch(_demanding_starts(), traj, t_final=0.1, thrust_limits=bad)
+
+
+def test_the_global_scenarios_clamp_to_the_ardrone2_rotors():
+    v = load_vehicle("ardrone2")
+    t_max = 4 * v.k_eta * v.speed_max ** 2
+    assert t_max == pytest.approx(4 * 1.9)  # 1.9 N per rotor (vehicle_data/ardrone2.toml)
+    for name in ("global", "long_set", "spin_through_180", "noisy_switching_surface"):
+        assert get_scenario(name).thrust_limits == (0.0, pytest.approx(t_max))
+
+
+# ------------------------------------------------------------------ library
+
+def test_a_global_scenario_for_every_realistic_preset():
+    presets = [n for n in list_vehicles()
+               if math.isfinite(load_vehicle(n).speed_max) and load_vehicle(n).tau_m > 0]
+    assert set(presets) == {"ardrone2", "crazyflie", "hummingbird"}
+    ref = get_scenario("global")
+    for v in presets:
+        sc = get_scenario(f"global_{v}")
+        assert sc.plant == f"realistic:{v}" and sc.vehicle == v
+        assert sc.initial == ref.initial  # the same start distribution
+        assert sc.params == ControllerParams.for_vehicle(v)
+        assert np.allclose(sc.trajectory.sample(0.0)[0:3], (0.0, 0.0, 1.0))
+        assert sc.t_final == 20.0
+
+
+def test_the_packaged_library_passes_its_own_schema():
+    from mrpquad_ctrl.scenario_schema import validate_library
+    from mrpquad_ctrl.scenarios import _table
+
+    validate_library(_table(None), "packaged")
+    assert "long_set" in scenario_names()
+
+
+# ------------------------------------------------------------------ scenario files
+
+_GOOD = """
+[a]
+description = "hover from 200 deg"
+trajectory = "hover"
+t_final = 1.0
+thrust_max = 7.0
+[a.trajectory_args]
+position = [0.0, 0.0, 1.0]
+[a.initial]
+position = "reference"
+attitude = "axis_angle"
+angle_deg = [200.0, 220.0]
+axis = [1.0, 0.0, 0.0]
+mrp_set = 1
+
+[b]
+description = "hover from level"
+trajectory = "hover"
+t_final = 0.5
+[b.initial]
+position = [1.0, 0.0, 0.5]
+"""
+
+
+@pytest.mark.parametrize(("edit", "needles"), [
+    (("t_final = 1.0", "t_final = -1.0"), ["[a] t_final", "> 0", "-1.0"]),
+    (("t_final = 1.0", 't_final = "long"'), ["[a] t_final", "a number", "'long'"]),
+    (('trajectory = "hover"\nt_final = 1.0', 'trajectory = "circle"\nt_final = 1.0'),
+     ["[a] trajectory", "'hover'", "'paper'", "'circle'"]),
+    (("thrust_max = 7.0", "thrust_maximum = 7.0"), ["unknown key 'thrust_maximum'",
+                                                    "thrust_max"]),
+    (("thrust_max = 7.0", 'thrust_max = "paper"'), ["thrust_max", "ardrone2"]),
+    (("mrp_set = 1", "mrp_set = 0"), ["[a.initial] mrp_set", "1, -1"]),
+    (("mrp_set = 1", "spin = 1"), ["[a.initial]", "unknown key 'spin'", "rate_max"]),
+    (('attitude = "axis_angle"', 'attitude = "sideways"'),
+     ["[a.initial] attitude", "'uniform'", "'sideways'"]),
+    (("angle_deg = [200.0, 220.0]", "angle_deg = [220.0, 200.0]"),
+     ["[a.initial] angle_deg", "lo <= hi"]),
+    (("angle_deg = [200.0, 220.0]\n", ""), ["axis_angle", "needs angle_deg"]),
+    (('description = "hover from level"\n', ""),
+     ["[b] misses the required key 'description'"]),
+    (('[a.trajectory_args]\nposition', '[a.trajectory_args]\nradius'),
+     ["[a.trajectory_args] unknown key 'radius'", "'hover'", "position"]),
+    (('thrust_max = 7.0', 'thrust_max = 7.0\nplant = "realistic:paper"'),
+     ["[a] plant", "realistic:<vehicle>", "crazyflie"]),
+])
+def test_scenario_file_errors_name_the_field_and_the_allowed_values(tmp_path, edit, needles):
+    text = _GOOD.replace(*edit, 1)
+    assert text != _GOOD
+    f = tmp_path / "mine.toml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        get_scenario("a", library=f)
+    msg = str(err.value)
+    assert str(f) in msg
+    for n in needles:
+        assert n in msg, msg
+
+
+def test_scenario_file_without_the_table_or_any_table(tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text(_GOOD)
+    with pytest.raises(ScenarioError, match=r"unknown scenario 'c'.*has the tables.*a, b"):
+        get_scenario("c", library=f)
+    empty = tmp_path / "empty.toml"
+    empty.write_text("# nothing\n")
+    with pytest.raises(ScenarioError, match="holds no scenario"):
+        get_scenario("a", library=empty)
+    flat = tmp_path / "flat.toml"
+    flat.write_text('description = "x"\n')
+    with pytest.raises(ScenarioError, match="top-level key 'description' must be a scenario"):
+        get_scenario("description", library=flat)
+
+
+def test_angle_range_is_drawn_per_run(tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text(_GOOD)
+    sc = get_scenario("a", library=f)
+    assert sc.thrust_limits == (0.0, 7.0)
+    from mrpquad_ctrl.scenarios import draw_initial_states
+
+    X0, _ = draw_initial_states(sc, np.random.SeedSequence(3).spawn(200))
+    ang = np.degrees(2.0 * np.arccos(np.clip(np.abs(X0[:, 6]), 0.0, 1.0)))
+    # 200-220 deg about x is 140-160 deg the short way
+    assert ang.min() >= 140.0 - 1e-9 and ang.max() <= 160.0 + 1e-9
+    assert ang.max() - ang.min() > 15.0
+
+
+def test_cli_picks_a_table_of_a_two_table_file(tmp_path, capsys):
+    f = tmp_path / "mine.toml"
+    f.write_text(_GOOD)
+    out = tmp_path / "o"
+    rc = main(["-q", "compare", "--scenario-file", str(f), "--scenario", "b", "--controllers",
+               "mrp_hybrid,lee_se3", "--out", str(out)])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scenario"] == "b" and s["t_final"] == 0.5 and s["thrust_limits"] is None
+    assert "q99" in s["controllers"]["lee_se3"]["metrics"]["max_pos_err"]
+    assert "no clamp" in capsys.readouterr().out
+    rc = main(["-q", "sweep", "--scenario-file", str(f), "--scenario", "a", "--runs", "2",
+               "--controllers", "mrp_hybrid", "--out", str(tmp_path / "s")])
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert rc == 0 and s["scenario"] == "a" and s["thrust_limits"] == [0.0, 7.0]
+    # two tables and no --scenario: refused, naming the tables
+    rc = main(["-q", "compare", "--scenario-file", str(f), "--out", str(tmp_path / "x")])
+    assert rc == 2 and "pick one with --scenario" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_GOOD.replace("t_final = 0.5", "t_final = 0"))
+    rc = main(["-q", "compare", "--scenario-file", str(bad), "--scenario", "a", "--out",
+               str(tmp_path / "y")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "[b] t_final must be a number > 0" in err and "Traceback" not in err
+
+
+# ------------------------------------------------------------------ hybrid memory
+
+def test_long_set_hybrid_jumps_to_the_short_way_no_switching_unwinds():
+    """Deep in the long set (200-340 deg in set +1): the hybrid law jumps at once (one jump
+    a run) and turns the short way, 360 deg - angle; without switching it turns the long
+    way, at least the angle (more than 180 deg) -- and is upright later."""
+    r = run_campaign("long_set", ["mrp_hybrid", "mrp_noswitch"], runs=6, seed=1, t_final=4.0)
+    hyb, nos = r.metrics["mrp_hybrid"], r.metrics["mrp_noswitch"]
+    long_way = 2.0 * math.pi - hyb["initial_att_err"]  # the angle in set +1
+    assert np.all(hyb["n_jumps"] == 1) and np.all(nos["n_jumps"] == 0)
+    assert np.all(nos["rotation_travelled"] >= long_way - 0.05)
+    assert np.all(hyb["rotation_travelled"] < long_way - 0.5)
+    assert np.all(hyb["time_upright"] < np.where(np.isnan(nos["time_upright"]), np.inf,
+                                                 nos["time_upright"]))  # NaN: never upright
+
+
+def test_spin_through_180_hybrid_goes_on_no_switching_turns_back():
+    r = run_campaign("spin_through_180", ["mrp_hybrid", "mrp_noswitch"], runs=6, seed=0,
+                     t_final=4.0)
+    hyb, nos = r.metrics["mrp_hybrid"], r.metrics["mrp_noswitch"]
+    assert np.all(hyb["n_jumps"] == 1) and np.all(hyb["set_switches"] == 1)
+    assert np.all(nos["n_jumps"] == 0)
+    assert np.all(nos["rotation_travelled"] > hyb["rotation_travelled"] + 0.5)
+
+
+def test_noise_at_the_switching_surface_memoryless_chatters_hysteresis_does_not():
+    r = run_campaign("noisy_switching_surface", ["mrp_hybrid", "mrp_memoryless"], runs=40,
+                     seed=0, t_final=1.0)
+    hyb, mem = r.metrics["mrp_hybrid"], r.metrics["mrp_memoryless"]
+    assert np.array_equal(hyb["n_jumps"], hyb["set_switches"])
+    assert mem["set_switches"].mean() > 2.0 * max(hyb["set_switches"].mean(), 0.1)
