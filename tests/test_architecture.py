@@ -32,6 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("mrpquad_ctrl.iosys", "mrpquad_ctrl.flow", "mrpquad_ctrl.adapters", "mrpquad_ctrl.adapters.",
      "mrpquad_ctrl.baselines", "mrpquad_ctrl.baselines.", "mrpquad_ctrl.controllers"),
     ("mrpquad_ctrl.simulate", "mrpquad_ctrl.metrics", "mrpquad_ctrl.scenarios",
+     "mrpquad_ctrl.scenario_schema",
      "mrpquad_ctrl.plots", "mrpquad_ctrl.progress", "mrpquad_ctrl.studies",
      "mrpquad_ctrl.studies."),
     ("mrpquad_ctrl.analysis", "mrpquad_ctrl.analysis.", "mrpquad_ctrl.cosim",

@@ -314,3 +314,18 @@ def test_noise_at_the_switching_surface_memoryless_chatters_hysteresis_does_not(
     hyb, mem = r.metrics["mrp_hybrid"], r.metrics["mrp_memoryless"]
     assert np.array_equal(hyb["n_jumps"], hyb["set_switches"])
     assert mem["set_switches"].mean() > 2.0 * max(hyb["set_switches"].mean(), 0.1)
+
+
+def test_cli_thrust_clamp_overrides_the_scenario(tmp_path, capsys):
+    kw = ["--controllers", "lee_se3", "--t-final", "0.5"]
+    assert main(["-q", "compare", "--scenario", "global", *kw, "--thrust-clamp", "off",
+                 "--out", str(tmp_path / "off")]) == 0
+    assert json.loads((tmp_path / "off" / "summary.json").read_text())["thrust_limits"] is None
+    assert main(["-q", "compare", "--scenario", "hover", *kw, "--thrust-clamp", "on",
+                 "--out", str(tmp_path / "on")]) == 0
+    lim = json.loads((tmp_path / "on" / "summary.json").read_text())["thrust_limits"]
+    assert lim == [0.0, pytest.approx(7.6)]  # the AR.Drone 2 rotors: hover has no thrust_max
+    assert "clamped to [0, 7.6] N" in capsys.readouterr().out
+    rc = main(["-q", "compare", "--scenario", "realistic_crazyflie", "--controllers",
+               "mrp_hybrid", "--thrust-clamp", "on", "--out", str(tmp_path / "r")])
+    assert rc == 2 and "limit the thrust themselves" in capsys.readouterr().err

@@ -34,7 +34,8 @@ common time grid ``t``. Conventions:
   realistic plant) -- NaN for the rigid body, which has no rotors.
 * **Set switches** ``set_switches``: changes of the applied MRP set ``h`` between consecutive
   logged rows -- the jumps of the hybrid law, and the chattering of the memoryless one
-  (whose ``n_jumps`` is 0: it has no memory to jump).
+  (whose ``n_jumps`` is 0: it has no memory to jump). A jump at the first sample (a start
+  already in the jump set) is counted by ``n_jumps`` only: no logged row precedes it.
 * **success** (the campaign's definition): the run reached ``t_final`` (no divergence, no
   jump cap) and at ``t_final`` the position error is below ``success_pos`` (5 cm) and the
   attitude error below ``success_att_deg`` (5 deg).
