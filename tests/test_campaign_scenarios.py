@@ -329,3 +329,22 @@ def test_cli_thrust_clamp_overrides_the_scenario(tmp_path, capsys):
     rc = main(["-q", "compare", "--scenario", "realistic_crazyflie", "--controllers",
                "mrp_hybrid", "--thrust-clamp", "on", "--out", str(tmp_path / "r")])
     assert rc == 2 and "limit the thrust themselves" in capsys.readouterr().err
+
+
+def test_rotor_limit_share_on_the_realistic_plant():
+    """The share of samples whose command the mixer cannot deliver, against the one-run
+    simulation and the mixer's own check; NaN on the rigid body."""
+    from mrpquad_models import RotorcraftParams, realistic_iosys
+    from mrpquad_models.realistic import mixer_saturated, realistic_initial_state
+
+    sc = get_scenario("realistic_crazyflie")
+    r = run_campaign(sc, ["mrp_hybrid"], runs=1, seed=0, t_final=1.0)
+    share = r.metrics["mrp_hybrid"]["rotor_limit_share"][0]
+    rp = RotorcraftParams.from_vehicle("crazyflie")
+    cl = mq.closed_loop_iosys(sc.trajectory, sc.params, plant=realistic_iosys(rp))
+    one = mq.simulate_sampled(cl, realistic_initial_state(r.x0[0], rp), 1.0)
+    sat = mixer_saturated(rp, one.law[:, 0:4])
+    assert sat.size == 101 and 0.0 < sat[:-1].mean() < 1.0  # recovering from 120 deg
+    assert share == pytest.approx(sat[:-1].mean(), abs=1e-12)  # each held over one dt
+    rigid = run_campaign("upside_down", ["mrp_hybrid"], runs=1, t_final=0.5)
+    assert np.isnan(rigid.metrics["mrp_hybrid"]["rotor_limit_share"][0])
