@@ -74,6 +74,16 @@ def read_runs(folder: Path) -> dict[str, dict[str, list[float]]]:
     return out
 
 
+def _small_png(path: Path) -> None:
+    """Rewrite a PNG with a 256-colour palette (a third of the size; Pillow comes with
+    matplotlib)."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        small = im.convert("RGB").quantize(256)
+    small.save(path, optimize=True)
+
+
 def _fig_success(name: str, label: str, runs, path: Path) -> None:
     import numpy as np
 
@@ -113,7 +123,7 @@ def _fig_success(name: str, label: str, runs, path: Path) -> None:
     ax.set_ylabel("settle time, 5 cm (s)\n(failed runs above the dotted line)")
     ax.legend(loc="upper left", fontsize=7, ncol=2, markerscale=2)
     ax.grid(alpha=0.3)
-    save_figure(fig, path)
+    _small_png(save_figure(fig, path))
 
 
 def _fig_excursion(name: str, label: str, runs, path: Path) -> None:
@@ -135,7 +145,7 @@ def _fig_excursion(name: str, label: str, runs, path: Path) -> None:
     ax.set_title(f"{label} ({name})")
     ax.legend(loc="lower right")
     ax.grid(alpha=0.3, which="both")
-    save_figure(fig, path)
+    _small_png(save_figure(fig, path))
 
 
 def _f(v, scale: float = 1.0, fmt: str = ".3g") -> str:
