@@ -255,7 +255,7 @@ def test_realistic_batch_equals_simulate_sampled_run_by_run(vehicle):
     res = simulate_batch(X0, traj, t_final=T_SHORT, params=params, full_log=True, plant=rp)
     assert np.all(res.status == STATUS_OK)
     worst = 0.0
-    limit = LOG_CHANNELS.index("rotor_limit")
+    limit = LOG_CHANNELS.index("at_rotor_limit")
     for i, x0 in enumerate(X0):
         r = mq.simulate_sampled(cl, x0, T_SHORT)
         n = r.t.size
