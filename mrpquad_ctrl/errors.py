@@ -19,6 +19,7 @@ __all__ = [
     "LinearizeInputError",
     "MRPQuadError",
     "MissingDependency",
+    "OrbitError",
     "OutputError",
     "ParameterError",
     "ParameterTypeError",
@@ -69,6 +70,13 @@ class LinearizeInputError(CLIError):
 
 class TrimError(MRPQuadError):
     """No hover equilibrium was found (or it does not exist)."""
+
+
+class OrbitError(MRPQuadError):
+    """No smooth nominal run to linearize the sampled loop about (along a reference): the
+    reference is not periodic or its period is not a whole number of samples (Floquet
+    analysis), the nominal run enters the jump set (the MRP set would switch), diverges, or
+    its periodic orbit cannot be found."""
 
 
 class FMUFileError(MRPQuadError):

@@ -1,4 +1,5 @@
-"""``mrpquad linearize``: trim at hover, linearize, write the gain-analysis report."""
+"""``mrpquad linearize``: trim at hover, linearize, write the gain-analysis report (with
+``--along NAME``: the sampled loop along a reference, :mod:`.linearize_along`)."""
 
 from __future__ import annotations
 
@@ -91,6 +92,15 @@ def run(args: argparse.Namespace) -> int:
         :class:`~mrpquad_ctrl.errors.MRPQuadError`, which ``mrpquad_ctrl.cli.main`` reports
         as a one-line message with exit code 2.
     """
+
+    if getattr(args, "along", None) is not None:
+        from .linearize_along import run_along
+
+        return run_along(args)
+    for name, default in (("horizon", None), ("substeps", 10), ("margin_points", 50)):
+        if getattr(args, name, default) != default:
+            raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the analysis "
+                                      f"along a reference; it has no effect without --along")
 
     def num(name: str, x: float, positive: bool = False, limit: float | None = None) -> float:
         v = finite_number(name, x, positive, LinearizeInputError)

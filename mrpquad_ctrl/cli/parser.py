@@ -276,6 +276,21 @@ def _add_linearize(sub) -> None:
                         "--min-disk-pm-deg)")
     p.add_argument("--require-margins", action="store_true",
                    help="exit 1 when any margin is below its floor (default: warn only)")
+    p.add_argument("--along", default=None, metavar="NAME",
+                   help="linearize the sampled loop along a reference instead of at hover: a "
+                        "trajectory (paper, figure8, hover) or a scenario of the library; a "
+                        "periodic one gives the Floquet multipliers of its orbit "
+                        "(multipliers.png), every one the frozen-time margins against time "
+                        "(margins_along.png). Exit 1 when the orbit is unstable")
+    p.add_argument("--horizon", type=float, default=None, metavar="S",
+                   help="with --along: linearize over [0, S] from the tracking state instead "
+                        "of over one period of the orbit (needed for a non-periodic "
+                        "reference)")
+    p.add_argument("--substeps", type=int, default=10, metavar="N",
+                   help="with --along: plant RK4 steps per sample (default: 10)")
+    p.add_argument("--margin-points", type=int, default=50, metavar="N",
+                   help="with --along: samples at which the frozen-time margins are "
+                        "evaluated, spread over the run (default: 50)")
     _add_overwrite(p)
     p.set_defaults(func=_handler("linearize"))
 

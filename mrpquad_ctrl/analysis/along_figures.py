@@ -1,0 +1,155 @@
+"""Figures of the along-reference analysis: the Floquet multipliers against the unit circle
+and the frozen-time margins against time (through :mod:`mrpquad_ctrl.plots`, whose figures
+carry their own Agg canvas; matplotlib itself is not imported here).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .along import AlongLinearization
+from .along_margins import MarginsAlong
+from .common import INPUT_CHANNELS
+
+__all__ = ["margins_along_figure", "multiplier_figure", "write_along_figures"]
+
+
+def _circle(ax) -> None:
+    from .. import plots
+
+    th = np.linspace(0.0, 2.0 * math.pi, 361)
+    ax.plot(np.cos(th), np.sin(th), label="unit circle", **plots.REF_STYLE)
+    ax.axhline(0.0, color="0.8", lw=0.6)
+    ax.axvline(0.0, color="0.8", lw=0.6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Im")
+
+
+def multiplier_figure(lin: AlongLinearization, resolved: np.ndarray | None = None):
+    """(a) the Floquet multipliers, (b) their per-sample roots ``mu^(1/N)``, each against the
+    unit circle (a multiplier outside it: the orbit is unstable).
+
+    Parameters
+    ----------
+    lin : AlongLinearization
+        A periodic linearization.
+    resolved : (n,) bool ndarray, optional
+        Which multipliers are above the product's round-off level (others drawn hollow).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plots
+
+    lg = lin.log_multipliers()
+    if resolved is None:
+        resolved = np.ones(lg.size, dtype=bool)
+    fig = plots.new_figure(9.0, 4.4)
+    axes = fig.subplots(1, 2)
+    mu = lin.multipliers()
+    fin = np.isfinite(mu)
+    rad = float(np.exp(lg.real.max())) if lg.real.max() < 709 else math.inf
+    title_a = (f"multipliers over T = {lin.period:g} s (max |mu| = {rad:.3g})"
+               if math.isfinite(rad) else
+               f"multipliers over T = {lin.period:g} s (max |mu| = e^{lg.real.max():.0f})")
+    for k, (ax, vals, title) in enumerate((
+            (axes[0], mu, title_a),
+            (axes[1], lin.per_sample_factors(),
+             f"per-sample roots mu^(1/N), N = {lin.t.size}"))):
+        _circle(ax)
+        st = plots.signal_style(k)
+        ok = np.isfinite(vals)
+        ax.plot(vals.real[ok & resolved], vals.imag[ok & resolved], "o", color=st["color"],
+                ms=6, label="multipliers" if k == 0 else "roots")
+        if np.any(ok & ~resolved):
+            ax.plot(vals.real[ok & ~resolved], vals.imag[ok & ~resolved], "o",
+                    mfc="none", color=st["color"], ms=6, label="below round-off")
+        if k == 0 and not np.all(fin):
+            ax.text(0.02, 0.02, f"{int((~fin).sum())} multiplier(s) overflow (|mu| > 1e308)",
+                    transform=ax.transAxes, fontsize=8)
+        plots.panel_title(ax, k, title)
+        ax.legend(fontsize=8, loc="upper right")
+    return fig
+
+
+def margins_along_figure(lin: AlongLinearization, ma: MarginsAlong):
+    """(a) frozen-time balanced disk gain margin per plant-input loop, (b) delay margin in
+    samples, (c) spectral radius of the frozen transition, against time; the thinnest point
+    marked.
+
+    Parameters
+    ----------
+    lin : AlongLinearization
+    ma : MarginsAlong
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plots
+
+    fig = plots.new_figure(8.0, 8.0)
+    axes = fig.subplots(3, 1, sharex=True)
+    for k, ch in enumerate(INPUT_CHANNELS):
+        st = plots.signal_style(k)
+        axes[0].plot(ma.t, ma.disk_gm_db[ch], label=ch, **st)
+        axes[1].plot(ma.t, ma.delay_margin_samples[ch], label=ch, **st)
+    axes[2].plot(ma.t, ma.frozen_radius, label="frozen |Phi_k| spectral radius",
+                 **plots.signal_style(0))
+    axes[2].axhline(1.0, label="1 (frozen loop unstable above)", **plots.REF_STYLE)
+    th = ma.thinnest
+    if th.get("channel") is not None:
+        axes[0].plot([th["t"]], [th["disk_gm_db"]], "kv", ms=9,
+                     label=f"thinnest: {th['disk_gm_db']:.2f} dB ({th['channel']}) "
+                           f"at t = {th['t']:.3g} s")
+    else:
+        for ax in axes:
+            ax.axvline(th["t"], color="k", lw=1.0,
+                       label=f"first frozen-unstable sample, t = {th['t']:.3g} s")
+    plots.panel_title(axes[0], 0, "balanced disk gain margin (dB), loops broken at the "
+                                  "plant input")
+    plots.panel_title(axes[1], 1, f"delay margin (samples of dt = {lin.dt:g} s)")
+    plots.panel_title(axes[2], 2, "stability of the frozen sampled loop")
+    axes[0].set_ylabel("dB")
+    axes[1].set_ylabel("samples")
+    axes[2].set_ylabel("spectral radius")
+    axes[2].set_xlabel("t (s)")
+    for ax in axes:
+        ax.legend(fontsize=7, loc="best")
+    return fig
+
+
+def write_along_figures(lin: AlongLinearization, ma: MarginsAlong | None, out: Path,
+                        resolved: np.ndarray | None = None) -> list[str]:
+    """``multipliers.png`` (periodic runs) and ``margins_along.png`` into ``out``.
+
+    Parameters
+    ----------
+    lin : AlongLinearization
+    ma : MarginsAlong or None
+        Frozen-time margins (no margin figure when None).
+    out : Path
+        Existing folder.
+    resolved : ndarray of bool, optional
+        As :func:`multiplier_figure`.
+
+    Returns
+    -------
+    list of str
+        File names written.
+    """
+    from .. import plots
+
+    names = []
+    if lin.period is not None:
+        plots.save_figure(multiplier_figure(lin, resolved), Path(out) / "multipliers.png")
+        names.append("multipliers.png")
+    if ma is not None:
+        plots.save_figure(margins_along_figure(lin, ma), Path(out) / "margins_along.png")
+        names.append("margins_along.png")
+    return names
