@@ -77,11 +77,19 @@ models, broken loops, discretisation, w-plane), :mod:`.margins` (classical and d
 :mod:`.hover` (:func:`analyze_hover`), :mod:`.sweeps` (sensitivity studies), :mod:`.report`
 (report.json / report.md), :mod:`.verdict` (margins against floors) and :mod:`.figures` (the only one using matplotlib). Every public
 name is re-exported here.
+
+Beyond hover: :mod:`.along` linearizes the *sampled* loop along any reference, sample by
+sample (:func:`linearize_along`), with the Floquet multipliers of a periodic reference's
+orbit (:func:`floquet_multipliers`; machinery in :mod:`.along_map` and :mod:`.along_orbit`),
+frozen-time margins against time (:mod:`.along_margins`), report and figures
+(:mod:`.along_report`, :mod:`.along_figures`).
 """
 
 from __future__ import annotations
 
 from ..errors import LinearizeInputError, TrimError
+from .along import AlongLinearization, floquet_multipliers, linearize_along
+from .along_margins import MarginsAlong, margins_along
 from .common import INPUT_CHANNELS, MINIMAL_STATES, OUTPUT_CHANNELS, STATE_COORDS
 from .figures import write_figures
 from .hover import HoverAnalysis, SampledAnalysis, analyze_hover
@@ -131,6 +139,7 @@ __all__ = [
     "SWEEP_DEFAULTS",
     "SWEEP_RANGES",
     "TRIM_TOL",
+    "AlongLinearization",
     "DiskMargin",
     "HoverAnalysis",
     "LinearizeInputError",
@@ -139,6 +148,7 @@ __all__ = [
     "LoopVerdict",
     "MarginThresholds",
     "MarginVerdict",
+    "MarginsAlong",
     "Pole",
     "SampledAnalysis",
     "SweepPoint",
@@ -150,14 +160,17 @@ __all__ = [
     "closed_loop_jacobian",
     "coordinate_map",
     "discretize_loop_model",
+    "floquet_multipliers",
     "hover_closed_loop",
     "input_loop",
     "input_loop_mimo",
+    "linearize_along",
     "linearize_closed_loop",
     "loop_components",
     "loop_margins",
     "loop_model",
     "margin_verdict",
+    "margins_along",
     "multiloop_disk_margin",
     "output_loop",
     "output_loop_mimo",

@@ -46,11 +46,28 @@ _M_DZ = _M_Z + N_Z
 class Run(NamedTuple):
     """A nominal run of the sampled map over samples ``k0 .. k0 + n - 1``.
 
-    ``X`` (n + 1, ns) plant states at the samples (``X[n]`` after the last), ``Xn`` (n, ns)
-    the map's image of each ``X[k]`` (equal to ``X[k + 1]`` for a sequential run), ``Y`` (n,
-    13) measurements (quaternion lifted as the controller saw it), ``R`` (n, 25) reference
-    samples, ``Z`` (n + 1, N_Z) controller states used at each sample, ``Zn`` (n, N_Z) their
-    image, ``U`` (n, 4) commands, ``TH`` (n,) ``|theta_err|``, ``h`` the MRP set, ``k0``.
+    Attributes
+    ----------
+    X : (n + 1, ns) ndarray
+        Plant states at the samples (``X[n]`` after the last, or the closing node).
+    Xn : (n, ns) ndarray
+        The map's image of each ``X[k]`` (``X[k + 1]`` for a sequential run).
+    Y : (n, 13) ndarray
+        Measurements, the quaternion lifted as the controller saw it.
+    R : (n, 25) ndarray
+        Reference samples (lifted).
+    Z : (n + 1, N_Z) ndarray
+        Controller states used at each sample.
+    Zn : (n, N_Z) ndarray
+        Their images.
+    U : (n, 4) ndarray
+        Commands ``T, tau``.
+    TH : (n,) ndarray
+        ``|theta_err|`` in the set in force.
+    h : int
+        The MRP set held.
+    k0 : int
+        Index of the first sample.
     """
 
     X: np.ndarray
@@ -144,7 +161,18 @@ class SampledMap:
         self.S = self.S_full[list(self.zi)]
 
     def measure(self, x: np.ndarray) -> np.ndarray:
-        """The plant's outputs at ``x`` (its output function; time and inputs unused)."""
+        """The plant's outputs at ``x`` (its output function; time and inputs unused).
+
+        Parameters
+        ----------
+        x : ndarray
+            Plant state.
+
+        Returns
+        -------
+        (13,) ndarray
+            ``p, v, q, w`` as the controller measures them.
+        """
         from ..simulate import _measure
 
         return np.ascontiguousarray(_measure(self.cl, 0.0, x), dtype=float)
