@@ -70,7 +70,21 @@ def periodic_references() -> tuple[str, ...]:
     return tuple(n for n, cls in TRAJECTORIES.items() if cls().period is not None)
 
 
-def _resolve(trajectory, params, vehicle, gains: str):
+def _build_reference(name: str, params: ControllerParams, args: dict | None) -> Trajectory:
+    """A registry trajectory with constructor arguments ``args``, refused by name."""
+    import inspect
+
+    cls = TRAJECTORIES[name]
+    allowed = [p for p in inspect.signature(cls.__init__).parameters
+               if p not in ("self", "M_p", "M_v", "g")]
+    bad = sorted(set(args or {}) - set(allowed))
+    if bad:
+        raise ParameterError(f"trajectory {name!r} has no argument(s) {', '.join(bad)}; its "
+                             f"arguments are {', '.join(allowed)}")
+    return make_trajectory(name, **(args or {}), M_p=params.M_p, M_v=params.M_v, g=params.g)
+
+
+def _resolve(trajectory, params, vehicle, gains: str, args: dict | None = None):
     """``(trajectory, params, plant, vehicle name or None)``; a name may be a registry
     trajectory or a scenario of the library (its reference, and its gains / vehicle unless
     given)."""
@@ -102,7 +116,10 @@ def _resolve(trajectory, params, vehicle, gains: str):
         raise ParameterError(f"params must be a ControllerParams or None, "
                              f"got {type(params).__name__}")
     if isinstance(trajectory, str):
-        trajectory = make_trajectory(trajectory, M_p=params.M_p, M_v=params.M_v, g=params.g)
+        trajectory = _build_reference(trajectory, params, args)
+    elif args:
+        raise ParameterError("trajectory arguments apply to a registry trajectory given by "
+                             "name, not to a scenario or a Trajectory object")
     if not isinstance(trajectory, Trajectory):
         raise ParameterError(f"trajectory must be a Trajectory or a name, "
                              f"got {type(trajectory).__name__}")
@@ -110,8 +127,8 @@ def _resolve(trajectory, params, vehicle, gains: str):
 
 
 def build_along_loop(trajectory, params: ControllerParams | None = None,
-                     vehicle: str | None = None, gains: str = "vehicle", plant=None
-                     ) -> tuple[ClosedLoop, str | None]:
+                     vehicle: str | None = None, gains: str = "vehicle", plant=None,
+                     trajectory_args: dict | None = None) -> tuple[ClosedLoop, str | None]:
     """The closed loop the along-reference analysis linearizes.
 
     Parameters
@@ -128,6 +145,9 @@ def build_along_loop(trajectory, params: ControllerParams | None = None,
     plant : control.NonlinearIOSystem, optional
         The plant instead (default: the vehicle's realistic plant, or the rigid body of
         eq (6) with ``params``' mass, inertia and gravity).
+    trajectory_args : dict, optional
+        Constructor arguments of a registry trajectory given by name (e.g. a circle:
+        ``paper`` with ``z_amp = 0, yaw_rate = 0``); unknown names are refused.
 
     Returns
     -------
@@ -135,7 +155,7 @@ def build_along_loop(trajectory, params: ControllerParams | None = None,
     vehicle : str or None
         The vehicle's name.
     """
-    traj, prm, vplant, vname = _resolve(trajectory, params, vehicle, gains)
+    traj, prm, vplant, vname = _resolve(trajectory, params, vehicle, gains, trajectory_args)
     if plant is not None and vplant is not None:
         raise ParameterError("give a vehicle or a plant, not both")
     if plant is None:
@@ -331,7 +351,8 @@ def _check_jump_set(run, cl: ClosedLoop, dt: float) -> None:
 
 def linearize_along(trajectory, params: ControllerParams | None = None, dt: float = 0.01,
                     substeps: int = 10, vehicle: str | None = None, *, gains: str = "vehicle",
-                    plant=None, t_final: float | None = None, x0=None, settle: float = 30.0,
+                    plant=None, trajectory_args: dict | None = None,
+                    t_final: float | None = None, x0=None, settle: float = 30.0,
                     progress=None) -> AlongLinearization:
     """Linearize the sampled closed loop along a reference, sample by sample.
 
@@ -360,6 +381,8 @@ def linearize_along(trajectory, params: ControllerParams | None = None, dt: floa
     plant : control.NonlinearIOSystem, optional
         Another plant (e.g. a rigid body of another mass); default the rigid body of eq (6)
         with ``params``' mass and inertia, or the vehicle's realistic plant.
+    trajectory_args : dict, optional
+        Constructor arguments of a registry trajectory given by name.
     t_final : float, optional
         Horizon of a non-periodic linearization (s).
     x0 : array_like, optional
@@ -387,7 +410,7 @@ def linearize_along(trajectory, params: ControllerParams | None = None, dt: floa
 
     dt = _check_time("dt", dt)
     substeps = _check_count("substeps", substeps, 1, MAX_SUBSTEPS)
-    cl, vname = build_along_loop(trajectory, params, vehicle, gains, plant)
+    cl, vname = build_along_loop(trajectory, params, vehicle, gains, plant, trajectory_args)
     zi = tuple(int(i) for i in active_states(cl.params))
     smap = SampledMap(cl, dt, substeps, zi)
     say = progress or (lambda msg: None)

@@ -34,6 +34,23 @@ def _refuse_hover_options(args: argparse.Namespace) -> None:
                                       f"reference is analysed)")
 
 
+def _trajectory_args(items: list[str] | None) -> dict:
+    """``--along-arg NAME=VALUE`` values as a dict of finite numbers."""
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise LinearizeInputError(f"--along-arg must be NAME=VALUE, got {item!r}")
+        try:
+            v = float(value)
+        except ValueError:
+            raise LinearizeInputError(f"--along-arg {name.strip()} must be a number, got "
+                                      f"{value!r}") from None
+        out[name.strip()] = finite_number(f"--along-arg {name.strip()}", v, False,
+                                          LinearizeInputError)
+    return out
+
+
 def run_along(args: argparse.Namespace) -> int:
     """Handler of ``mrpquad linearize --along NAME``.
 
@@ -74,6 +91,7 @@ def run_along(args: argparse.Namespace) -> int:
     if args.gains is not None and vehicle is None:
         raise LinearizeInputError(f"--gains {args.gains} picks a vehicle preset's gains; it "
                                   f"has no effect without --vehicle")
+    targs = _trajectory_args(args.along_arg)
     out = check_destination(args.out, args.overwrite)
     show = wants_progress(args.quiet)
     compile_note(show)
@@ -84,7 +102,7 @@ def run_along(args: argparse.Namespace) -> int:
 
     gains = args.gains or ("vehicle" if vehicle is not None else "paper")
     lin = linearize_along(args.along, None, dt, args.substeps, vehicle, gains=gains,
-                          t_final=horizon, progress=say)
+                          trajectory_args=targs, t_final=horizon, progress=say)
     say("frozen-time margins")
     ma = margins_along(lin, args.margin_points)
     try:

@@ -282,6 +282,11 @@ def _add_linearize(sub) -> None:
                         "periodic one gives the Floquet multipliers of its orbit "
                         "(multipliers.png), every one the frozen-time margins against time "
                         "(margins_along.png). Exit 1 when the orbit is unstable")
+    p.add_argument("--along-arg", action="append", default=None, metavar="NAME=VALUE",
+                   help="with --along and a trajectory name: a constructor argument of it "
+                        "(repeatable), e.g. a 1 m circle at 0.25 Hz: --along paper "
+                        "--along-arg radius=1 --along-arg f=0.25 --along-arg z_amp=0 "
+                        "--along-arg yaw_rate=0")
     p.add_argument("--horizon", type=float, default=None, metavar="S",
                    help="with --along: linearize over [0, S] from the tracking state instead "
                         "of over one period of the orbit (needed for a non-periodic "
