@@ -198,6 +198,23 @@ def test_refusals_name_what_is_allowed():
         linearize_along(Hover(position=(0.0, 0.0, 1.0)), t_final=1.0, x0=spin)
 
 
+@pytest.mark.parametrize("argv, match", [
+    (["--along", "hover"], "not periodic: Floquet analysis needs a periodic reference"),
+    (["--along", "circle"], "neither a reference of the registry"),
+    (["--along", "paper", "--along-arg", "radius"], "--along-arg must be NAME=VALUE"),
+    (["--along", "paper", "--along-arg", "wobble=1"], "has no argument(s) wobble"),
+    (["--along", "figure8", "--dt", "0.007"], "not a whole number of samples"),
+    (["--along", "figure8", "--sweeps"], "--sweeps belongs to the hover analysis"),
+    (["--margin-points", "3"], "--margin-points belongs to the analysis along a reference"),
+])
+def test_cli_along_refusals(tmp_path, capsys, argv, match):
+    out = tmp_path / "o"
+    assert main(["linearize", *argv, "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+    assert not out.exists()
+
+
 def test_cli_along(tmp_path):
     out = tmp_path / "f8"
     rc = main(["linearize", "--along", "figure8", "--out", str(out), "--margin-points", "3",

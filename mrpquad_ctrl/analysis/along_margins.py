@@ -21,7 +21,7 @@ from .common import INPUT_CHANNELS, jsonable
 from .loops import LoopModel, input_loop
 from .margins import loop_margins
 
-__all__ = ["MarginsAlong", "frozen_loop_model", "margins_along"]
+__all__ = ["MarginsAlong", "frozen_loop_model", "frozen_model", "margins_along"]
 
 
 def frozen_loop_model(lin: AlongLinearization, k: int) -> LoopModel:
@@ -41,10 +41,37 @@ def frozen_loop_model(lin: AlongLinearization, k: int) -> LoopModel:
         ``Ka_k, Kb_k, Kc_k``.
     """
     n_extra = lin.n_plant - 12
-    return LoopModel(A=lin.A[k], B=lin.B[k], C=lin.C[k], K=lin.K[k], dt=lin.dt,
-                     extra_states=tuple(lin.states[12:12 + n_extra]), Ka=lin.Ka[k],
-                     Kb=lin.Kb[k], Kc=lin.Kc[k], z_index=lin.z_index,
-                     tau_c=float(lin.params.tau_c))
+    jac = (lin.A, lin.B, lin.C, lin.K, lin.Kc, lin.Ka, lin.Kb)
+    return frozen_model(jac, k, lin.dt, tuple(lin.states[12:12 + n_extra]), lin.z_index,
+                        float(lin.params.tau_c))
+
+
+def frozen_model(jac: tuple, k: int, dt: float, extra_states: tuple[str, ...] = (),
+                 z_index: tuple[int, ...] = (), tau_c: float = 0.0) -> LoopModel:
+    """A discrete :class:`~.loops.LoopModel` from sample ``k`` of per-sample Jacobians.
+
+    Parameters
+    ----------
+    jac : tuple
+        ``A, B, C, K, Kc, Ka, Kb`` (:meth:`~.along_map.SampledMap.jacobians`).
+    k : int
+        Sample index.
+    dt : float
+        Sample period (s).
+    extra_states : tuple of str
+        Names of the plant's further coordinates.
+    z_index : tuple of int
+        Active controller states.
+    tau_c : float
+        The law's lag-compensation time constant (s).
+
+    Returns
+    -------
+    LoopModel
+    """
+    A, B, C, K, Kc, Ka, Kb = jac
+    return LoopModel(A=A[k], B=B[k], C=C[k], K=K[k], dt=dt, extra_states=tuple(extra_states),
+                     Ka=Ka[k], Kb=Kb[k], Kc=Kc[k], z_index=tuple(z_index), tau_c=float(tau_c))
 
 
 @dataclass(frozen=True)
