@@ -20,11 +20,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-import mrpquad_ctrl as mq  # noqa: E402
-from mrpquad_ctrl.analysis import linearize_along  # noqa: E402
-from mrpquad_ctrl.analysis.actuator import controller_for, vehicle_plant  # noqa: E402
-from mrpquad_ctrl.trajectory import FigureEight, PaperTrajectory  # noqa: E402
-from test_along import _dominant, _fd_monodromy, _match, _z_full  # noqa: E402
+from test_along import _dominant, _fd_monodromy, _match, _z_full
+
+import mrpquad_ctrl as mq
+from mrpquad_ctrl.analysis import linearize_along
+from mrpquad_ctrl.analysis.actuator import controller_for, vehicle_plant
+from mrpquad_ctrl.trajectory import FigureEight, PaperTrajectory
 
 
 def case(label, traj, vehicle=None, eps=1e-6):

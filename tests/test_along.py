@@ -231,3 +231,48 @@ def test_cli_along(tmp_path):
     assert main(["linearize", "--along", "hover", "--horizon", "0.05", "--margin-points",
                  "1", "--no-figures", "--out", str(tmp_path / "hh"), "-q"]) == 0
     assert json.loads((tmp_path / "hh" / "report.json").read_text())["floquet"] is None
+
+
+def test_robust_point_equals_the_hover_analysis_of_that_plant():
+    """A grid point at hover (plant mass x 1.05, inertia x 1.2; with and without the
+    one-sample delay) against analyze_hover of the same plant (ct.find_operating_point,
+    ct.linearize, c2d): the same sampled spectral radius and plant-input disk margins; a mass
+    error beyond the band has no equilibrium in both."""
+    from mrpquad_ctrl.analysis.robust import robust_grid
+    from mrpquad_ctrl.errors import TrimError
+    from mrpquad_ctrl.params import ControllerParams
+
+    prm = ControllerParams()
+    grid = robust_grid(mass_ratio=1.05, inertia_ratio=1.2, delay=(0, 1), workers=1)
+    for p in grid.points:
+        plant = quadrotor_iosys(m=prm.m * 1.05, J=prm.J * 1.2, g=prm.g)
+        ref = analyze_hover((0.0, 0.0, 1.0), 0.0, 0.0, prm, plant, continuous=False,
+                            outputs=False, multiloop=False,
+                            computation_delay=bool(p.values["delay"]))
+        s = ref.sampled
+        assert p.stable and p.radius == pytest.approx(np.abs(s.poles_z()).max(), rel=1e-7)
+        gm = min(s.margins[ch].disk_gm_db for ch in ("T", "tau[0]", "tau[1]", "tau[2]"))
+        assert p.disk_gm_db == pytest.approx(gm, rel=1e-6)
+    far = robust_grid(mass_ratio=1.2, inertia_ratio=1.0, workers=1).points[0]
+    assert not far.stable and "no equilibrium" in far.note
+    with pytest.raises(TrimError):
+        analyze_hover((0.0, 0.0, 1.0), 0.0, 0.0, prm, quadrotor_iosys(m=prm.m * 1.2, J=prm.J))
+
+
+def test_robust_grid_parallel_equals_serial_and_cli(tmp_path):
+    from mrpquad_ctrl.analysis.robust import robust_grid
+
+    kw = {"mass_ratio": (0.95, 1.05, 2), "inertia_ratio": (0.8, 1.5, 2)}
+    a = robust_grid(workers=1, **kw)
+    b = robust_grid(workers=2, **kw)
+    assert [p.to_dict() for p in a.points] == [p.to_dict() for p in b.points]
+    assert a.worst().values["inertia_ratio"] == 1.5  # the heavier attitude loop is thinner
+    out = tmp_path / "r"
+    rc = main(["linearize", "--robust", "--mass-range", "0.95", "1.05", "2", "--inertia-range",
+               "0.8", "1.5", "2", "--workers", "1", "--out", str(out), "-q"])
+    assert rc == 0
+    d = json.loads((out / "robust.json").read_text())
+    assert d["stable_fraction"] == 1.0 and len(d["points"]) == 4
+    assert (out / "robust_map.png").is_file() and (out / "robust.md").is_file()
+    assert main(["linearize", "--mass-range", "1", "2", "3", "--out", str(tmp_path / "x"),
+                 "-q"]) == 2

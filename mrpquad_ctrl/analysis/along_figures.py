@@ -153,3 +153,45 @@ def write_along_figures(lin: AlongLinearization, ma: MarginsAlong | None, out: P
         plots.save_figure(margins_along_figure(lin, ma), Path(out) / "margins_along.png")
         names.append("margins_along.png")
     return names
+
+
+def robust_map_figure(grid, x: str, y: str):
+    """The robust-stability map: the worst balanced disk gain margin (hover; the largest
+    Floquet radius along a reference) over the other uncertain parameters, on the ``x, y``
+    plane; points without a stable loop marked with a cross, the worst point with a star.
+
+    Parameters
+    ----------
+    grid : RobustGrid
+        :func:`~.robust.robust_grid`'s result.
+    x, y : str
+        Two of its varying parameters.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .. import plots
+
+    field = "radius" if grid.reference != "hover" else "disk_gm_db"
+    xs, ys, Z = grid.map(x, y, field)
+    fig = plots.new_figure(6.5, 5.0)
+    ax = fig.subplots()
+    bad = ~np.isfinite(Z) | ((Z >= 1.0) if field == "radius" else np.zeros_like(Z, bool))
+    shown = np.where(bad, np.nan, Z)
+    mesh = ax.pcolormesh(xs, ys, shown, shading="nearest", cmap="viridis")
+    cb = fig.colorbar(mesh, ax=ax)
+    cb.set_label("worst disk gain margin (dB)" if field == "disk_gm_db"
+                 else "largest |Floquet multiplier|")
+    yy, xx = np.nonzero(bad)
+    if yy.size:
+        ax.plot(xs[xx], ys[yy], "x", color="#D55E00", ms=8, mew=2,
+                label="unstable or no equilibrium")
+    w = grid.worst()
+    ax.plot([w.values[x]], [w.values[y]], "*", color="black", ms=14,
+            label=f"worst: {x} = {w.values[x]:.3g}, {y} = {w.values[y]:.3g}")
+    ax.set_xlabel(x.replace("_", " "))
+    ax.set_ylabel(y.replace("_", " "))
+    plots.panel_title(ax, 0, f"robust stability map ({grid.reference}, dt = {grid.dt:g} s)")
+    ax.legend(fontsize=7, loc="upper right")
+    return fig

@@ -210,8 +210,9 @@ def _hover_point(params, vehicle, dt, substeps, vals) -> RobustPoint:
             warnings.simplefilter("ignore")
             _, jac, _, _, _ = find_orbit(smap, 1, 5.0, lambda msg: None)
     except MRPQuadError as exc:
+        why = str(exc).replace("the periodic orbit was not found", "Newton's method failed")
         return RobustPoint(vals, False, math.nan, math.nan, math.nan,
-                           f"no equilibrium of the sampled loop: {exc}")
+                           f"no equilibrium of the sampled loop ({why})")
     model = frozen_model(jac, 0, dt, extra_state_names(plant), smap.zi, float(params.tau_c))
     if vals["delay"]:
         model = _delayed(model)

@@ -93,6 +93,16 @@ def run(args: argparse.Namespace) -> int:
         as a one-line message with exit code 2.
     """
 
+    robust_opts = (("mass_range", None), ("inertia_range", None), ("tau_m_range", None),
+                   ("delays", None), ("workers", None))
+    if getattr(args, "robust", False):
+        from .linearize_robust import run_robust
+
+        return run_robust(args)
+    for name, default in robust_opts:
+        if getattr(args, name, default) != default:
+            raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the uncertainty "
+                                      f"grid; it has no effect without --robust")
     if getattr(args, "along", None) is not None:
         from .linearize_along import run_along
 

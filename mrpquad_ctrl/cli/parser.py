@@ -296,6 +296,24 @@ def _add_linearize(sub) -> None:
     p.add_argument("--margin-points", type=int, default=50, metavar="N",
                    help="with --along: samples at which the frozen-time margins are "
                         "evaluated, spread over the run (default: 50)")
+    p.add_argument("--robust", action="store_true",
+                   help="stability and plant-input margins over a grid of plant uncertainty "
+                        "(at hover; with --along: the Floquet radius along the reference); "
+                        "writes robust.json, robust.md, robust_map.png; exit 1 if the loop is "
+                        "unstable anywhere on the grid")
+    p.add_argument("--mass-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust: plant / controller mass ratios, N points")
+    p.add_argument("--inertia-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust: plant / controller inertia ratios, N points")
+    p.add_argument("--tau-m-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust and --vehicle: rotor time constants in s, N points")
+    p.add_argument("--delays", type=int, nargs="+", default=None, choices=(0, 1),
+                   help="with --robust: computation delays in samples (default: 0)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="with --robust: processes (default: one per core)")
     _add_overwrite(p)
     p.set_defaults(func=_handler("linearize"))
 

@@ -1,0 +1,113 @@
+"""``mrpquad linearize --robust``: stability and margins over a grid of plant uncertainty
+(:func:`mrpquad_ctrl.analysis.robust.robust_grid`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from ..errors import LinearizeInputError
+from ..progress import compile_note, progress_bar, wants_progress
+from .output import check_destination, staged_folder
+
+__all__ = ["run_robust"]
+
+
+def _range(opt: str, v):
+    if v is None:
+        return None
+    lo, hi, n = v
+    if n != int(n) or int(n) < 1:
+        raise LinearizeInputError(f"{opt} needs LO HI N with N a whole number >= 1, got {v}")
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
+        raise LinearizeInputError(f"{opt} needs finite LO <= HI, got {v}")
+    return (lo, hi, int(n))
+
+
+def _markdown(d: dict, figure: str | None) -> str:
+    w = d["worst"]
+    lines = [f"# Robust stability of the sampled loop ({d['reference']})", "",
+             (f"Vehicle: {d['vehicle'] or 'rigid body (eq 6)'}; dt = {d['dt']:g} s; "
+             f"{len(d['points'])} grid points; stable at "
+             f"{100 * d['stable_fraction']:.0f} % of them."), "",
+             "Grid: " + "; ".join(f"{k} = {', '.join(f'{x:.4g}' for x in v)}"
+                                  for k, v in d["axes"].items() if v and v[0] is not None),
+             "", "## Worst case", ""]
+    vals = ", ".join(f"{k} = {w[k]}" for k in ("mass_ratio", "inertia_ratio", "tau_m", "delay"))
+    lines.append(f"{vals}: stable = {w['stable']}, spectral radius = {w['radius']}, worst disk "
+                 f"gain margin = {w['disk_gm_db']} dB, delay margin = "
+                 f"{w['delay_margin_samples']} samples. {w['note']}")
+    lines.append("")
+    if figure:
+        lines += [f"![{figure}]({figure})", ""]
+    return "\n".join(lines)
+
+
+def run_robust(args: argparse.Namespace) -> int:
+    """Handler of ``mrpquad linearize --robust``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 the loop is stable at every grid point; 1 at some point it is not (or has no
+        equilibrium), or the output cannot be written. Bad input raises a
+        :class:`~mrpquad_ctrl.errors.MRPQuadError` (exit code 2).
+    """
+    from ..analysis.robust import robust_grid
+
+    kw = {"mass_ratio": _range("--mass-range", args.mass_range) or 1.0,
+          "inertia_ratio": _range("--inertia-range", args.inertia_range) or 1.0,
+          "tau_m": _range("--tau-m-range", args.tau_m_range),
+          "delay": tuple(args.delays) if args.delays else (0,)}
+    if args.workers is not None and args.workers < 1:
+        raise LinearizeInputError(f"--workers must be >= 1, got {args.workers}")
+    vehicle = getattr(args, "vehicle", None)
+    out = check_destination(args.out, args.overwrite)
+    show = wants_progress(args.quiet)
+    compile_note(show)
+    traj = None
+    if args.along is not None:
+        from ..analysis.along import build_along_loop
+
+        traj = build_along_loop(args.along, None, vehicle, args.gains or "vehicle")[0] \
+            .trajectory
+    n = 1
+    for k in ("mass_ratio", "inertia_ratio", "tau_m"):
+        v = kw[k]
+        n *= v[2] if isinstance(v, tuple) else 1
+    n *= len(set(kw["delay"]))
+    with progress_bar(n, "robust grid", unit="points", enabled=show) as upd:
+        grid = robust_grid(None, vehicle, gains=args.gains or "vehicle", trajectory=traj,
+                           dt=args.dt, workers=args.workers, progress=upd, **kw)
+    d = grid.to_dict()
+    varying = [k for k, v in grid.axes.items() if len(v) > 1]
+    try:
+        with staged_folder(out, "linearize") as tmp:
+            fig = None
+            if len(varying) >= 2 and not args.no_figures:
+                from .. import plots
+                from ..analysis.along_figures import robust_map_figure
+
+                fig = "robust_map.png"
+                plots.save_figure(robust_map_figure(grid, varying[0], varying[1]), tmp / fig)
+            (tmp / "robust.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n",
+                                             encoding="utf-8")
+            (tmp / "robust.md").write_text(_markdown(d, fig), encoding="utf-8")
+    except OSError as exc:
+        print(f"mrpquad linearize: cannot write to {args.out}: {exc}", file=sys.stderr)
+        return 1
+    w = grid.worst()
+    vals = ", ".join(f"{k} = {v:.4g}" for k, v in w.values.items() if v is not None)
+    print(f"robust grid ({grid.reference}): {len(grid.points)} points, stable at "
+          f"{100 * d['stable_fraction']:.0f} %; worst at {vals}: "
+          + (f"disk gain margin {w.disk_gm_db:.2f} dB" if w.stable else
+             f"unstable ({w.note or f'spectral radius {w.radius:.4g}'})"))
+    print(f"wrote robust.json, robust.md{', robust_map.png' if fig else ''} to {args.out}")
+    return 0 if all(p.stable for p in grid.points) else 1
