@@ -35,10 +35,14 @@ def _markdown(d: dict, figure: str | None) -> str:
              "Grid: " + "; ".join(f"{k} = {', '.join(f'{x:.4g}' for x in v)}"
                                   for k, v in d["axes"].items() if v and v[0] is not None),
              "", "## Worst case", ""]
-    vals = ", ".join(f"{k} = {w[k]}" for k in ("mass_ratio", "inertia_ratio", "tau_m", "delay"))
-    lines.append(f"{vals}: stable = {w['stable']}, spectral radius = {w['radius']}, worst disk "
-                 f"gain margin = {w['disk_gm_db']} dB, delay margin = "
-                 f"{w['delay_margin_samples']} samples. {w['note']}")
+    def f(x) -> str:
+        return "n/a" if x is None else f"{x:.4g}"
+
+    vals = ", ".join(f"{k} = {f(w[k])}" for k in ("mass_ratio", "inertia_ratio", "tau_m",
+                                                  "delay"))
+    lines.append(f"{vals}: stable = {w['stable']}, spectral radius = {f(w['radius'])}, worst "
+                 f"disk gain margin = {f(w['disk_gm_db'])} dB, delay margin = "
+                 f"{f(w['delay_margin_samples'])} samples. {w['note']}")
     lines.append("")
     if figure:
         lines += [f"![{figure}]({figure})", ""]
