@@ -49,7 +49,7 @@ def case(label, traj, vehicle=None, eps=1e-6):
 if __name__ == "__main__":
     case("figure8, paper gains, paper body", FigureEight())
     hb = controller_for("hummingbird", "vehicle")
-    tilted = PaperTrajectory(radius=1.5, f=0.2, z_amp=0.3, f_z=0.4, yaw_rate=np.pi / 5,
+    tilted = PaperTrajectory(radius=1.0, f=0.25, z_amp=0.1, f_z=0.5, yaw_rate=np.pi,
                              M_p=hb.M_p, M_v=hb.M_v)
-    case("circle + altitude wave + yaw (T = 20 s), hummingbird realistic, preset gains",
-         tilted, "hummingbird")
+    case("1 m circle + altitude wave + yaw at pi rad/s (T = 4 s), hummingbird realistic, "
+         "preset gains", tilted, "hummingbird")

@@ -7,17 +7,20 @@ over one period (the Floquet multipliers) decide stability. The prediction is ch
 ``simulate_sampled``: from 1e-12 m off the orbit, the unstable loop (the paper's gains on the
 Crazyflie's mass and inertia) grows by the per-sample root of its largest multiplier every
 sample, and the stable one (the paper's gains on the paper's body) contracts by its largest
-multiplier every period. ``margins_along`` gives the frozen-time disk margins against time;
-both figures are written (``multipliers.png``, ``margins_along.png``). Without ``--short`` the
+multiplier every period. ``margins_along`` gives the frozen-time disk margins against time,
+``robust_grid`` the worst disk margin over a grid of plant mass and inertia at hover; the
+figures are written (``multipliers.png``, ``margins_along.png``, ``robust_map.png``). Without
+``--short`` the
 Crazyflie's recommended gains are also analysed on its realistic plant (rotor lag, 23
 coordinates with the integral and lag-compensation states).
 
-Expected output (``--short``: the first four lines)::
+Expected output (``--short``: the first five lines, the grid 2 x 2)::
 
     paper body, paper gains: largest |mu| = 0.05498 over 4 s (stable)
       simulation: deviation per period 0.0539 (predicted <= 0.05498)
     crazyflie (ideal rotors), paper gains: ln |mu| = 830.2 (unstable), per-sample root 7.968
       simulation: growth per sample 7.968 -> diverged
+    robust grid (25 points): worst disk gain margin 6.79 dB at inertia ratio 2
     crazyflie (realistic plant), recommended gains: largest |mu| = 0.127 over 4 s (stable)
 
 Run: ``python 07_along_reference.py [--short]``.
@@ -32,8 +35,10 @@ import numpy as np
 from _common import short
 
 import mrpquad_ctrl as mq
+from mrpquad_ctrl import plots
 from mrpquad_ctrl.analysis import linearize_along, margins_along
-from mrpquad_ctrl.analysis.along_figures import write_along_figures
+from mrpquad_ctrl.analysis.along_figures import robust_map_figure, write_along_figures
+from mrpquad_ctrl.analysis.robust import robust_grid
 from mrpquad_ctrl.trajectory import PaperTrajectory
 from mrpquad_models import quadrotor_iosys
 
@@ -69,7 +74,15 @@ run = mq.simulate_sampled(cl_cf, x0, 1.0)
 d = [np.abs(run.x[k] - bad.x[k]).max() for k in (6, 12)]
 print(f"  simulation: growth per sample {(d[1] / d[0]) ** (1 / 6):.4g} -> {run.termination}")
 
-# 3. the Crazyflie's recommended gains on its realistic plant (rotor lag, mixer)
+# 3. the robust-stability map at hover: plant mass and inertia off the controller's model
+n = 2 if short() else 5
+grid = robust_grid(mass_ratio=(0.95, 1.05, n), inertia_ratio=(0.5, 2.0, n))
+w = grid.worst()
+print(f"robust grid ({len(grid.points)} points): worst disk gain margin {w.disk_gm_db:.2f} dB "
+      f"at inertia ratio {w.values['inertia_ratio']:g}")
+plots.save_figure(robust_map_figure(grid, "mass_ratio", "inertia_ratio"), "robust_map.png")
+
+# 4. the Crazyflie's recommended gains on its realistic plant (rotor lag, mixer)
 if not short():
     good = linearize_along(circle, vehicle="crazyflie")
     print(f"crazyflie (realistic plant), recommended gains: largest |mu| = "

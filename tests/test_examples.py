@@ -26,7 +26,7 @@ KEY_LINES = {
     "04_hand_written_loop.py": "jump at t = 0.010 s: set -1 -> +1",
     "05_fmu_cosimulation.py": "(<= 1e-9)",
     "06_any_vehicle.py": "paper gains, ideal plant:              diverged",
-    "07_along_reference.py": "growth per sample 7.968 -> diverged",
+    "07_along_reference.py": "worst disk gain margin 6.79 dB at inertia ratio 2",
 }
 
 
