@@ -56,7 +56,7 @@ res = mq.simulate_sampled(cl, x0, 3 * lin.period)
 dev = [np.abs(res.x[k * lin.t.size] - lin.x[0])[0:6].max() for k in (1, 2)]
 print(f"  simulation: deviation per period {dev[1] / dev[0]:.3g} "
       f"(predicted <= {abs(mu[0]):.4g})")
-write_along_figures(lin, margins_along(lin, points=20), Path("."))
+write_along_figures(lin, margins_along(lin, points=5 if short() else 50), Path("."))
 
 # 2. the paper's gains on the Crazyflie's mass and inertia: unstable
 veh = mq.load_vehicle("crazyflie")

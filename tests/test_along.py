@@ -199,7 +199,7 @@ def test_refusals_name_what_is_allowed():
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--along", "hover"], "not periodic: Floquet analysis needs a periodic reference"),
+    (["--along", "hover"], "Floquet analysis needs a periodic reference"),
     (["--along", "circle"], "neither a reference of the registry"),
     (["--along", "paper", "--along-arg", "radius"], "--along-arg must be NAME=VALUE"),
     (["--along", "paper", "--along-arg", "wobble=1"], "has no argument(s) wobble"),
@@ -216,9 +216,10 @@ def test_cli_along_refusals(tmp_path, capsys, argv, match):
 
 
 def test_cli_along(tmp_path):
-    out = tmp_path / "f8"
-    rc = main(["linearize", "--along", "figure8", "--out", str(out), "--margin-points", "3",
-               "-q"])
+    out = tmp_path / "circle"
+    rc = main(["linearize", "--along", "paper", "--along-arg", "radius=1", "--along-arg",
+               "f=0.25", "--along-arg", "z_amp=0", "--along-arg", "yaw_rate=0", "--out",
+               str(out), "--margin-points", "3", "-q"])
     assert rc == 0
     d = json.loads((out / "report.json").read_text())
     assert d["floquet"]["stable"] is True and len(d["floquet"]["multipliers"]) == 12
@@ -262,17 +263,15 @@ def test_robust_point_equals_the_hover_analysis_of_that_plant():
 def test_robust_grid_parallel_equals_serial_and_cli(tmp_path):
     from mrpquad_ctrl.analysis.robust import robust_grid
 
-    kw = {"mass_ratio": (0.95, 1.05, 2), "inertia_ratio": (0.8, 1.5, 2)}
-    a = robust_grid(workers=1, **kw)
-    b = robust_grid(workers=2, **kw)
-    assert [p.to_dict() for p in a.points] == [p.to_dict() for p in b.points]
-    assert a.worst().values["inertia_ratio"] == 1.5  # the heavier attitude loop is thinner
     out = tmp_path / "r"
     rc = main(["linearize", "--robust", "--mass-range", "0.95", "1.05", "2", "--inertia-range",
                "0.8", "1.5", "2", "--workers", "1", "--out", str(out), "-q"])
     assert rc == 0
     d = json.loads((out / "robust.json").read_text())
     assert d["stable_fraction"] == 1.0 and len(d["points"]) == 4
+    assert d["worst"]["inertia_ratio"] == 1.5  # the heavier attitude loop is thinner
     assert (out / "robust_map.png").is_file() and (out / "robust.md").is_file()
+    par = robust_grid(mass_ratio=(0.95, 1.05, 2), inertia_ratio=(0.8, 1.5, 2), workers=2)
+    assert [p.to_dict() for p in par.points] == d["points"]
     assert main(["linearize", "--mass-range", "1", "2", "3", "--out", str(tmp_path / "x"),
                  "-q"]) == 2

@@ -82,7 +82,8 @@ Beyond hover: :mod:`.along` linearizes the *sampled* loop along any reference, s
 sample (:func:`linearize_along`), with the Floquet multipliers of a periodic reference's
 orbit (:func:`floquet_multipliers`; machinery in :mod:`.along_map` and :mod:`.along_orbit`),
 frozen-time margins against time (:mod:`.along_margins`), report and figures
-(:mod:`.along_report`, :mod:`.along_figures`).
+(:mod:`.along_report`, :mod:`.along_figures`); :mod:`.robust` maps stability and margins
+over a grid of plant uncertainty (:func:`robust_grid`).
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ from .margins import (
 )
 from .poles import POLE_GROUPS, Pole, pole_summary, pole_table
 from .report import build_report, render_markdown, write_report
+from .robust import RobustGrid, RobustPoint, robust_grid
 from .sweeps import SWEEP_DEFAULTS, SWEEP_RANGES, SweepPoint, sensitivity_sweeps, sweep, sweep_grids
 from .trim import (
     LINEARIZABLE_CONTROLLERS,
@@ -150,6 +152,8 @@ __all__ = [
     "MarginVerdict",
     "MarginsAlong",
     "Pole",
+    "RobustGrid",
+    "RobustPoint",
     "SampledAnalysis",
     "SweepPoint",
     "Trim",
@@ -177,6 +181,7 @@ __all__ = [
     "pole_summary",
     "pole_table",
     "render_markdown",
+    "robust_grid",
     "sensitivity_sweeps",
     "sweep",
     "sweep_grids",

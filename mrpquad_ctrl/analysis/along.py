@@ -317,10 +317,11 @@ def _check_period(traj: Trajectory, dt: float) -> tuple[float, int]:
     T = traj.period
     if T is None:
         raise OrbitError(
-            f"reference {traj.name!r} is not periodic: Floquet analysis needs a periodic "
-            f"reference ({', '.join(periodic_references())}, or the paper's circle with "
-            f"commensurate frequencies); linearize_along(..., t_final=...) linearizes along "
-            f"any reference over a horizon")
+            f"reference {traj.name!r} is not periodic (with these arguments): Floquet "
+            f"analysis needs a periodic reference (periodic by default: "
+            f"{', '.join(periodic_references())}; the paper trajectory only with commensurate "
+            f"frequencies); to linearize along any reference give a horizon (--horizon S, "
+            f"t_final=)")
     n = round(T / dt)
     if n < 1 or abs(n * dt - T) > PERIOD_TOL * T:
         k = max(n, 1)
