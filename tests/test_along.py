@@ -219,11 +219,15 @@ def test_cli_along(tmp_path):
     out = tmp_path / "circle"
     rc = main(["linearize", "--along", "paper", "--along-arg", "radius=1", "--along-arg",
                "f=0.25", "--along-arg", "z_amp=0", "--along-arg", "yaw_rate=0", "--out",
-               str(out), "--margin-points", "3", "-q"])
+               str(out), "--margin-points", "3", "--save-transitions", "-q"])
     assert rc == 0
+    npz = np.load(out / "transitions.npz")
+    assert npz["Phi"].shape == (400, 12, 12) and list(npz["states"])[6] == "theta[0]"
     d = json.loads((out / "report.json").read_text())
+    mu = np.linalg.eigvals(np.linalg.multi_dot(npz["Phi"][::-1]))  # the saved matrices
+    assert np.abs(mu).max() == pytest.approx(d["floquet"]["abs"][0], rel=1e-9)
     assert d["floquet"]["stable"] is True and len(d["floquet"]["multipliers"]) == 12
-    assert {"multipliers.png", "margins_along.png", "report.md"} <= {
+    assert {"multipliers.png", "margins_along.png", "report.md", "transitions.npz"} <= {
         p.name for p in out.iterdir()}
     assert main(["linearize", "--along", "hover", "--out", str(tmp_path / "h"), "-q"]) == 2
     assert main(["linearize", "--along", "figure8", "--yaw", "1", "--out",

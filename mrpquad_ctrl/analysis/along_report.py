@@ -13,6 +13,8 @@ Files written to ``--out DIR``:
     The same in words and tables.
 ``multipliers.png``, ``margins_along.png``
     :mod:`.along_figures`.
+``transitions.npz``
+    With ``--save-transitions``: the per-sample matrices (:func:`write_transitions`).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from .along_margins import MarginsAlong
 from .common import INPUT_CHANNELS, jsonable
 
 __all__ = ["ROUNDOFF_DECADES", "build_along_report", "render_along_markdown",
-           "resolved_multipliers", "write_along_report"]
+           "resolved_multipliers", "write_along_report", "write_transitions"]
 
 #: Multipliers more than this many decades below the largest are at the round-off level of
 #: the monodromy product (double precision) and are reported as unresolved.
@@ -188,8 +190,25 @@ def render_along_markdown(d: dict, figures: list[str] = ()) -> str:
     return "\n".join(lines)
 
 
+def write_transitions(lin: AlongLinearization, path: Path) -> None:
+    """The per-sample matrices as a compressed ``.npz``: ``t``, ``Phi`` (closed-loop
+    transitions), ``A, B, C, K, Kc, Ka, Kb``, the nominal ``x, z, u`` and the coordinate
+    names ``states``.
+
+    Parameters
+    ----------
+    lin : AlongLinearization
+    path : Path
+        The file to write.
+    """
+    np.savez_compressed(path, t=lin.t, Phi=lin.Phi, A=lin.A, B=lin.B, C=lin.C, K=lin.K,
+                        Kc=lin.Kc, Ka=lin.Ka, Kb=lin.Kb, x=lin.x, z=lin.z, u=lin.u,
+                        states=np.array(lin.states))
+
+
 def write_along_report(lin: AlongLinearization, ma: MarginsAlong | None, out: Path,
-                       gains: str = "", figures: bool = True) -> list[str]:
+                       gains: str = "", figures: bool = True,
+                       transitions: bool = False) -> list[str]:
     """Write ``report.json``, ``report.md`` and (``figures``) the figures into ``out``.
 
     Parameters
@@ -202,6 +221,8 @@ def write_along_report(lin: AlongLinearization, ma: MarginsAlong | None, out: Pa
         Gain-set label.
     figures : bool
         Also draw ``multipliers.png`` and ``margins_along.png``.
+    transitions : bool
+        Also write ``transitions.npz`` (:func:`write_transitions`).
 
     Returns
     -------
@@ -219,4 +240,7 @@ def write_along_report(lin: AlongLinearization, ma: MarginsAlong | None, out: Pa
     (out / "report.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n",
                                      encoding="utf-8")
     (out / "report.md").write_text(render_along_markdown(d, names), encoding="utf-8")
+    if transitions:
+        write_transitions(lin, out / "transitions.npz")
+        names.append("transitions.npz")
     return ["report.json", "report.md", *names]

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
 
         return run_along(args)
     for name, default in (("horizon", None), ("substeps", 10), ("margin_points", 50),
-                          ("along_arg", None)):
+                          ("along_arg", None), ("save_transitions", False)):
         if getattr(args, name, default) != default:
             raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the analysis "
                                       f"along a reference; it has no effect without --along")

@@ -107,7 +107,8 @@ def run_along(args: argparse.Namespace) -> int:
     ma = margins_along(lin, args.margin_points)
     try:
         with staged_folder(out, "linearize") as tmp:
-            files = write_along_report(lin, ma, tmp, gains, figures=not args.no_figures)
+            files = write_along_report(lin, ma, tmp, gains, figures=not args.no_figures,
+                                       transitions=args.save_transitions)
     except OSError as exc:
         print(f"mrpquad linearize: cannot write to {args.out}: {exc}", file=sys.stderr)
         return 1

@@ -296,6 +296,10 @@ def _add_linearize(sub) -> None:
     p.add_argument("--margin-points", type=int, default=50, metavar="N",
                    help="with --along: samples at which the frozen-time margins are "
                         "evaluated, spread over the run (default: 50)")
+    p.add_argument("--save-transitions", action="store_true",
+                   help="with --along: also write transitions.npz, the closed-loop "
+                        "state-transition matrix of every sample and the plant / controller "
+                        "Jacobians")
     p.add_argument("--robust", action="store_true",
                    help="stability and plant-input margins over a grid of plant uncertainty "
                         "(at hover; with --along: the Floquet radius along the reference); "
