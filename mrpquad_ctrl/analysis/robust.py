@@ -114,6 +114,21 @@ class RobustGrid:
             return min(self.points, key=lambda p: p.disk_gm_db)
         return max(self.points, key=lambda p: p.radius)
 
+    def worst_stable(self) -> RobustPoint | None:
+        """The stable point with the smallest disk gain margin (hover) or the largest radius
+        (along a reference); None if no point is stable.
+
+        Returns
+        -------
+        RobustPoint or None
+        """
+        ok = [p for p in self.points if p.stable]
+        if not ok:
+            return None
+        if any(math.isfinite(p.disk_gm_db) for p in ok):
+            return min(ok, key=lambda p: p.disk_gm_db)
+        return max(ok, key=lambda p: p.radius)
+
     def map(self, x: str, y: str, field: str = "disk_gm_db") -> tuple[np.ndarray, ...]:
         """Worst value of ``field`` over the other parameters on the ``x, y`` plane.
 
@@ -155,6 +170,8 @@ class RobustGrid:
         return jsonable({"reference": self.reference, "vehicle": self.vehicle, "dt": self.dt,
                          "axes": self.axes, "points": [p.to_dict() for p in self.points],
                          "worst": self.worst().to_dict(),
+                         "worst_stable": None if self.worst_stable() is None
+                         else self.worst_stable().to_dict(),
                          "stable_fraction": sum(p.stable for p in self.points)
                          / len(self.points)})
 

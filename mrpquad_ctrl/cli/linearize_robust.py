@@ -43,6 +43,12 @@ def _markdown(d: dict, figure: str | None) -> str:
     lines.append(f"{vals}: stable = {w['stable']}, spectral radius = {f(w['radius'])}, worst "
                  f"disk gain margin = {f(w['disk_gm_db'])} dB, delay margin = "
                  f"{f(w['delay_margin_samples'])} samples. {w['note']}")
+    ws = d.get("worst_stable")
+    if ws is not None and not w["stable"]:
+        lines += ["", (f"Worst stable point: mass_ratio = {f(ws['mass_ratio'])}, inertia_ratio = "
+                      f"{f(ws['inertia_ratio'])}, tau_m = {f(ws['tau_m'])}, delay = "
+                      f"{f(ws['delay'])}: disk gain margin {f(ws['disk_gm_db'])} dB, delay "
+                      f"margin {f(ws['delay_margin_samples'])} samples.")]
     lines.append("")
     if figure:
         lines += [f"![{figure}]({figure})", ""]
@@ -113,5 +119,9 @@ def run_robust(args: argparse.Namespace) -> int:
           f"{100 * d['stable_fraction']:.0f} %; worst at {vals}: "
           + (f"disk gain margin {w.disk_gm_db:.2f} dB" if w.stable else
              f"unstable ({w.note or f'spectral radius {w.radius:.4g}'})"))
+    ws = grid.worst_stable()
+    if ws is not None and not w.stable:
+        vs = ", ".join(f"{k} = {v:.4g}" for k, v in ws.values.items() if v is not None)
+        print(f"worst stable point: {vs}: disk gain margin {ws.disk_gm_db:.2f} dB")
     print(f"wrote robust.json, robust.md{', robust_map.png' if fig else ''} to {args.out}")
     return 0 if all(p.stable for p in grid.points) else 1
