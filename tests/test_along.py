@@ -109,6 +109,43 @@ def test_floquet_equals_fd_monodromy_of_simulate_sampled_rigid():
     assert np.all(np.abs(top) > 1e-3)  # well above the noise of the differences (~1e-9)
     assert _match(top, mu_fd) < 1e-6
     assert np.abs(mu).max() < 1.0
+    _check_house_style(lin)
+
+
+def _check_house_style(lin):
+    """The figures follow the house style of mrpquad_ctrl.plots: text >= 9 pt, every axis
+    label with a unit in brackets, one panel letter per panel."""
+    import re
+
+    from matplotlib.text import Text
+
+    from mrpquad_ctrl import plots
+    from mrpquad_ctrl.analysis.along_figures import (
+        margins_along_figure,
+        multiplier_figure,
+        robust_map_figure,
+    )
+    from mrpquad_ctrl.analysis.robust import RobustGrid, RobustPoint
+
+    pts = [RobustPoint({"mass_ratio": m, "inertia_ratio": i, "tau_m": None, "delay": 0.0},
+                       m < 1.1, 0.99, 8.0 + i, 3.0) for m in (1.0, 1.1) for i in (0.5, 1.0)]
+    grid = RobustGrid({"mass_ratio": [1.0, 1.1], "inertia_ratio": [0.5, 1.0], "tau_m": [None],
+                       "delay": [0.0]}, pts, "hover", None, 0.01)
+    figs = [multiplier_figure(lin), margins_along_figure(lin, margins_along(lin, points=3)),
+            robust_map_figure(grid, "mass_ratio", "inertia_ratio")]
+    for fig in figs:
+        fig.canvas.draw()
+        for t in fig.findobj(Text):
+            if t.get_visible() and t.get_text().strip():
+                assert t.get_fontsize() >= plots.MIN_FONT_PT, t.get_text()
+        letters = []
+        for ax in fig.axes:
+            if ax.get_title():
+                letters.append(ax.get_title()[:3])
+            for lab in (ax.get_xlabel(), ax.get_ylabel()):
+                if lab.strip() and ax.get_title():
+                    assert re.search(r"[(\[][^)\]]+[)\]]", lab), lab
+        assert len(letters) == len(set(letters))
 
 
 def test_floquet_equals_fd_monodromy_with_rotors_and_controller_states():
@@ -258,8 +295,10 @@ def test_robust_point_equals_the_hover_analysis_of_that_plant():
         assert p.stable and p.radius == pytest.approx(np.abs(s.poles_z()).max(), rel=1e-7)
         gm = min(s.margins[ch].disk_gm_db for ch in ("T", "tau[0]", "tau[1]", "tau[2]"))
         assert p.disk_gm_db == pytest.approx(gm, rel=1e-6)
-    far = robust_grid(mass_ratio=1.2, inertia_ratio=1.0, workers=1).points[0]
+    far_grid = robust_grid(mass_ratio=1.2, inertia_ratio=1.0, workers=1)
+    far = far_grid.points[0]
     assert not far.stable and "no equilibrium" in far.note
+    assert far_grid.worst() is far and far_grid.worst_stable() is None
     with pytest.raises(TrimError):
         analyze_hover((0.0, 0.0, 1.0), 0.0, 0.0, prm, quadrotor_iosys(m=prm.m * 1.2, J=prm.J))
 

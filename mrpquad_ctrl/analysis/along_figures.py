@@ -25,8 +25,8 @@ def _circle(ax) -> None:
     ax.axhline(0.0, color="0.8", lw=0.6)
     ax.axvline(0.0, color="0.8", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("Re")
-    ax.set_ylabel("Im")
+    ax.set_xlabel("Re (dimensionless)")
+    ax.set_ylabel("Im (dimensionless)")
 
 
 def multiplier_figure(lin: AlongLinearization, resolved: np.ndarray | None = None):
@@ -71,9 +71,9 @@ def multiplier_figure(lin: AlongLinearization, resolved: np.ndarray | None = Non
                     mfc="none", color=st["color"], ms=6, label="below round-off")
         if k == 0 and not np.all(fin):
             ax.text(0.02, 0.02, f"{int((~fin).sum())} multiplier(s) overflow (|mu| > 1e308)",
-                    transform=ax.transAxes, fontsize=8)
+                    transform=ax.transAxes, fontsize=9)
         plots.panel_title(ax, k, title)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=9, loc="upper right")
     return fig
 
 
@@ -99,7 +99,7 @@ def margins_along_figure(lin: AlongLinearization, ma: MarginsAlong):
         st = plots.signal_style(k)
         axes[0].plot(ma.t, ma.disk_gm_db[ch], label=ch, **st)
         axes[1].plot(ma.t, ma.delay_margin_samples[ch], label=ch, **st)
-    axes[2].plot(ma.t, ma.frozen_radius, label="frozen |Phi_k| spectral radius",
+    axes[2].plot(ma.t, ma.frozen_radius, label="spectral radius of the frozen Phi_k",
                  **plots.signal_style(0))
     axes[2].axhline(1.0, label="1 (frozen loop unstable above)", **plots.REF_STYLE)
     th = ma.thinnest
@@ -115,12 +115,12 @@ def margins_along_figure(lin: AlongLinearization, ma: MarginsAlong):
                                   "plant input")
     plots.panel_title(axes[1], 1, f"delay margin (samples of dt = {lin.dt:g} s)")
     plots.panel_title(axes[2], 2, "stability of the frozen sampled loop")
-    axes[0].set_ylabel("dB")
-    axes[1].set_ylabel("samples")
-    axes[2].set_ylabel("spectral radius")
+    axes[0].set_ylabel("disk gain margin (dB)")
+    axes[1].set_ylabel("delay margin (samples)")
+    axes[2].set_ylabel("spectral radius (dimensionless)")
     axes[2].set_xlabel("t (s)")
     for ax in axes:
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=9, loc="best")
     return fig
 
 
@@ -155,6 +155,13 @@ def write_along_figures(lin: AlongLinearization, ma: MarginsAlong | None, out: P
     return names
 
 
+def _axis_label(name: str) -> str:
+    return {"mass_ratio": "mass ratio (plant / controller)",
+            "inertia_ratio": "inertia ratio (plant / controller)",
+            "tau_m": "rotor time constant (s)",
+            "delay": "computation delay (samples)"}.get(name, name)
+
+
 def robust_map_figure(grid, x: str, y: str):
     """The robust-stability map: the worst balanced disk gain margin (hover; the largest
     Floquet radius along a reference) over the other uncertain parameters, on the ``x, y``
@@ -182,16 +189,17 @@ def robust_map_figure(grid, x: str, y: str):
     mesh = ax.pcolormesh(xs, ys, shown, shading="nearest", cmap="viridis")
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("worst disk gain margin (dB)" if field == "disk_gm_db"
-                 else "largest |Floquet multiplier|")
+                 else "largest |Floquet multiplier| (dimensionless)")
     yy, xx = np.nonzero(bad)
     if yy.size:
         ax.plot(xs[xx], ys[yy], "x", color="#D55E00", ms=8, mew=2,
                 label="unstable or no equilibrium")
     w = grid.worst()
     ax.plot([w.values[x]], [w.values[y]], "*", color="black", ms=14,
-            label=f"worst: {x} = {w.values[x]:.3g}, {y} = {w.values[y]:.3g}")
-    ax.set_xlabel(x.replace("_", " "))
-    ax.set_ylabel(y.replace("_", " "))
+            label=f"worst point: {_axis_label(x)} = {w.values[x]:.3g}, "
+                  f"{_axis_label(y)} = {w.values[y]:.3g}")
+    ax.set_xlabel(_axis_label(x))
+    ax.set_ylabel(_axis_label(y))
     plots.panel_title(ax, 0, f"robust stability map ({grid.reference}, dt = {grid.dt:g} s)")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=9, loc="upper right")
     return fig
