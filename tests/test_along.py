@@ -307,8 +307,10 @@ def test_robust_grid_parallel_equals_serial_and_cli(tmp_path):
     from mrpquad_ctrl.analysis.robust import robust_grid
 
     out = tmp_path / "r"
-    rc = main(["linearize", "--robust", "--mass-range", "0.95", "1.05", "2", "--inertia-range",
-               "0.8", "1.5", "2", "--workers", "1", "--out", str(out), "-q"])
+    spec = tmp_path / "grid.toml"
+    spec.write_text("mass_ratio = [0.95, 1.05, 2]\ninertia_ratio = [0.8, 1.5, 2]\n")
+    rc = main(["linearize", "--robust", "--robust-spec", str(spec), "--workers", "1", "--out",
+               str(out), "-q"])
     assert rc == 0
     d = json.loads((out / "robust.json").read_text())
     assert d["stable_fraction"] == 1.0 and len(d["points"]) == 4
@@ -318,3 +320,31 @@ def test_robust_grid_parallel_equals_serial_and_cli(tmp_path):
     assert [p.to_dict() for p in par.points] == d["points"]
     assert main(["linearize", "--mass-range", "1", "2", "3", "--out", str(tmp_path / "x"),
                  "-q"]) == 2
+    assert main(["linearize", "--robust", "--robust-spec", str(spec), "--mass-range", "1",
+                 "2", "3", "--out", str(tmp_path / "x"), "-q"]) == 2
+    bad = tmp_path / "bad.toml"
+    bad.write_text("mass = [0.9, 1.1, 3]\n")
+    assert main(["linearize", "--robust", "--robust-spec", str(bad), "--out",
+                 str(tmp_path / "x"), "-q"]) == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_robust_grid_along_a_reference_is_the_floquet_radius_of_each_plant():
+    """Along the circle: each point is the spectral radius of the multipliers of the loop
+    with that plant (mass x 1.05: the orbit lies off the reference; its multipliers from
+    linearize_along with the same plant)."""
+    from mrpquad_ctrl.analysis.robust import robust_grid
+    from mrpquad_ctrl.params import ControllerParams
+
+    circle = PaperTrajectory(**CIRCLE)
+    grid = robust_grid(mass_ratio=(1.0, 1.05, 2), inertia_ratio=1.0, trajectory=circle,
+                       workers=1)
+    prm = ControllerParams()
+    for p in grid.points:
+        plant = quadrotor_iosys(m=prm.m * p.values["mass_ratio"], J=prm.J, g=prm.g)
+        mu = linearize_along(circle, plant=plant).multipliers()
+        assert p.stable and p.radius == pytest.approx(np.abs(mu).max(), rel=1e-9)
+    with pytest.raises(ValueError, match="computation delay is analysed at hover only"):
+        robust_grid(trajectory=circle, delay=(0, 1))
+    with pytest.raises(ValueError, match="needs a vehicle"):
+        robust_grid(tau_m=(0.02, 0.05, 2))

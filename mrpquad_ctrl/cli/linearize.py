@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     """
 
     robust_opts = (("mass_range", None), ("inertia_range", None), ("tau_m_range", None),
-                   ("delays", None), ("workers", None))
+                   ("delays", None), ("workers", None), ("robust_spec", None))
     if getattr(args, "robust", False):
         from .linearize_robust import run_robust
 

@@ -26,6 +26,49 @@ def _range(opt: str, v):
     return (lo, hi, int(n))
 
 
+#: Keys of a ``--robust-spec`` TOML file: ``[lo, hi, n]`` ranges (or one number), and the
+#: delays as a list of samples.
+SPEC_KEYS = ("mass_ratio", "inertia_ratio", "tau_m", "delay")
+
+
+def _spec(path) -> dict:
+    """The grid of a ``--robust-spec`` file, each key checked (unknown keys refused)."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            spec = tomllib.load(fh)
+    except OSError as exc:
+        raise LinearizeInputError(f"--robust-spec: cannot read {path}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise LinearizeInputError(f"--robust-spec {path}: not valid TOML: {exc}") from None
+    bad = sorted(set(spec) - set(SPEC_KEYS))
+    if bad:
+        raise LinearizeInputError(f"--robust-spec {path}: unknown key(s) {', '.join(bad)}; "
+                                  f"the keys are {', '.join(SPEC_KEYS)}")
+    out = {}
+    for k in ("mass_ratio", "inertia_ratio", "tau_m"):
+        v = spec.get(k)
+        if v is None:
+            continue
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[k] = float(v)
+        elif isinstance(v, list) and len(v) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            out[k] = _range(f"--robust-spec {k}", tuple(float(x) for x in v))
+        else:
+            raise LinearizeInputError(f"--robust-spec {path}: {k} must be a number or "
+                                      f"[lo, hi, n], got {v!r}")
+    if "delay" in spec:
+        d = spec["delay"]
+        if not (isinstance(d, list) and d and all(x in (0, 1) and not isinstance(x, bool)
+                                                  for x in d)):
+            raise LinearizeInputError(f"--robust-spec {path}: delay must be a list of 0 "
+                                      f"and/or 1 (samples), got {d!r}")
+        out["delay"] = tuple(int(x) for x in d)
+    return out
+
+
 def _markdown(d: dict, figure: str | None) -> str:
     w = d["worst"]
     lines = [f"# Robust stability of the sampled loop ({d['reference']})", "",
@@ -76,6 +119,13 @@ def run_robust(args: argparse.Namespace) -> int:
           "inertia_ratio": _range("--inertia-range", args.inertia_range) or 1.0,
           "tau_m": _range("--tau-m-range", args.tau_m_range),
           "delay": tuple(args.delays) if args.delays else (0,)}
+    if args.robust_spec is not None:
+        if any(v is not None for v in (args.mass_range, args.inertia_range, args.tau_m_range,
+                                       args.delays)):
+            raise LinearizeInputError("--robust-spec gives the grid; it cannot be combined "
+                                      "with --mass-range, --inertia-range, --tau-m-range or "
+                                      "--delays")
+        kw.update(_spec(args.robust_spec))
     if args.workers is not None and args.workers < 1:
         raise LinearizeInputError(f"--workers must be >= 1, got {args.workers}")
     vehicle = getattr(args, "vehicle", None)

@@ -316,6 +316,10 @@ def _add_linearize(sub) -> None:
                    help="with --robust and --vehicle: rotor time constants in s, N points")
     p.add_argument("--delays", type=int, nargs="+", default=None, choices=(0, 1),
                    help="with --robust: computation delays in samples (default: 0)")
+    p.add_argument("--robust-spec", type=in_path, default=None, metavar="FILE.toml",
+                   help="with --robust: the grid as a TOML file (keys mass_ratio, "
+                        "inertia_ratio, tau_m: [lo, hi, n] or a number; delay: a list of 0 "
+                        "and/or 1), instead of the range options")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="with --robust: processes (default: one per core)")
     _add_overwrite(p)
