@@ -170,8 +170,8 @@ def render_along_markdown(d: dict, figures: list[str] = ()) -> str:
         else:
             lines.append(f"Thinnest: balanced disk gain margin {th['disk_gm_db']:.3f} dB on "
                          f"{th['channel']} at t = {th['t']:.4g} s.")
-        lines += ["", ("| loop | min disk GM (dB) | at t (s) | min disk PM (deg) | "
-                      "min delay margin (samples) |"), "|---|---|---|---|---|"]
+        lines += ["", ("| loop | min disk GM (dB) | at t (s) | max disk GM (dB) | min disk PM (deg) | "
+                      "min delay margin (samples) |"), "|---|---|---|---|---|---|"]
         t = np.asarray(ma["t"], dtype=float)
         for ch in INPUT_CHANNELS:
             gm = np.array([np.nan if v is None else v for v in ma["disk_gm_db"][ch]])
@@ -179,10 +179,11 @@ def render_along_markdown(d: dict, figures: list[str] = ()) -> str:
             dm = np.array([np.nan if v is None else v for v in
                            ma["delay_margin_samples"][ch]])
             if np.all(np.isnan(gm)):
-                lines.append(f"| {ch} | n/a | | n/a | n/a |")
+                lines.append(f"| {ch} | n/a | | n/a | n/a | n/a |")
                 continue
             i = int(np.nanargmin(gm))
-            lines.append(f"| {ch} | {gm[i]:.3f} | {t[i]:.4g} | {np.nanmin(pm):.2f} | "
+            lines.append(f"| {ch} | {gm[i]:.3f} | {t[i]:.4g} | {np.nanmax(gm):.3f} | "
+                         f"{np.nanmin(pm):.2f} | "
                          f"{np.nanmin(dm):.2f} |")
         lines.append("")
     if figures:
