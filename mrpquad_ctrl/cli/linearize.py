@@ -1,4 +1,5 @@
-"""``mrpquad linearize``: trim at hover, linearize, write the gain-analysis report."""
+"""``mrpquad linearize``: trim at hover, linearize, write the gain-analysis report (with
+``--along NAME``: the sampled loop along a reference, :mod:`.linearize_along`)."""
 
 from __future__ import annotations
 
@@ -91,6 +92,26 @@ def run(args: argparse.Namespace) -> int:
         :class:`~mrpquad_ctrl.errors.MRPQuadError`, which ``mrpquad_ctrl.cli.main`` reports
         as a one-line message with exit code 2.
     """
+
+    robust_opts = (("mass_range", None), ("inertia_range", None), ("tau_m_range", None),
+                   ("delays", None), ("workers", None), ("robust_spec", None))
+    if getattr(args, "robust", False):
+        from .linearize_robust import run_robust
+
+        return run_robust(args)
+    for name, default in robust_opts:
+        if getattr(args, name, default) != default:
+            raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the uncertainty "
+                                      f"grid; it has no effect without --robust")
+    if getattr(args, "along", None) is not None:
+        from .linearize_along import run_along
+
+        return run_along(args)
+    for name, default in (("horizon", None), ("substeps", 10), ("margin_points", 50),
+                          ("along_arg", None), ("save_transitions", False)):
+        if getattr(args, name, default) != default:
+            raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the analysis "
+                                      f"along a reference; it has no effect without --along")
 
     def num(name: str, x: float, positive: bool = False, limit: float | None = None) -> float:
         v = finite_number(name, x, positive, LinearizeInputError)

@@ -276,6 +276,52 @@ def _add_linearize(sub) -> None:
                         "--min-disk-pm-deg)")
     p.add_argument("--require-margins", action="store_true",
                    help="exit 1 when any margin is below its floor (default: warn only)")
+    p.add_argument("--along", default=None, metavar="NAME",
+                   help="linearize the sampled loop along a reference instead of at hover: a "
+                        "trajectory (paper, figure8, hover) or a scenario of the library; a "
+                        "periodic one gives the Floquet multipliers of its orbit "
+                        "(multipliers.png), every one the frozen-time margins against time "
+                        "(margins_along.png). Exit 1 when the orbit is unstable")
+    p.add_argument("--along-arg", action="append", default=None, metavar="NAME=VALUE",
+                   help="with --along and a trajectory name: a constructor argument of it "
+                        "(repeatable), e.g. a 1 m circle at 0.25 Hz: --along paper "
+                        "--along-arg radius=1 --along-arg f=0.25 --along-arg z_amp=0 "
+                        "--along-arg yaw_rate=0")
+    p.add_argument("--horizon", type=float, default=None, metavar="S",
+                   help="with --along: linearize over [0, S] from the tracking state instead "
+                        "of over one period of the orbit (needed for a non-periodic "
+                        "reference)")
+    p.add_argument("--substeps", type=int, default=10, metavar="N",
+                   help="with --along: plant RK4 steps per sample (default: 10)")
+    p.add_argument("--margin-points", type=int, default=50, metavar="N",
+                   help="with --along: samples at which the frozen-time margins are "
+                        "evaluated, spread over the run (default: 50)")
+    p.add_argument("--save-transitions", action="store_true",
+                   help="with --along: also write transitions.npz, the closed-loop "
+                        "state-transition matrix of every sample and the plant / controller "
+                        "Jacobians")
+    p.add_argument("--robust", action="store_true",
+                   help="stability and plant-input margins over a grid of plant uncertainty "
+                        "(at hover; with --along: the Floquet radius along the reference); "
+                        "writes robust.json, robust.md, robust_map.png; exit 1 if the loop is "
+                        "unstable anywhere on the grid")
+    p.add_argument("--mass-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust: plant / controller mass ratios, N points")
+    p.add_argument("--inertia-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust: plant / controller inertia ratios, N points")
+    p.add_argument("--tau-m-range", type=float, nargs=3, default=None,
+                   metavar=("LO", "HI", "N"),
+                   help="with --robust and --vehicle: rotor time constants in s, N points")
+    p.add_argument("--delays", type=int, nargs="+", default=None, choices=(0, 1),
+                   help="with --robust: computation delays in samples (default: 0)")
+    p.add_argument("--robust-spec", type=in_path, default=None, metavar="FILE.toml",
+                   help="with --robust: the grid as a TOML file (keys mass_ratio, "
+                        "inertia_ratio, tau_m: [lo, hi, n] or a number; delay: a list of 0 "
+                        "and/or 1), instead of the range options")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="with --robust: processes (default: one per core)")
     _add_overwrite(p)
     p.set_defaults(func=_handler("linearize"))
 
