@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 from .errors import ScenarioError
 
-__all__ = ["ATTITUDES", "INITIAL_KEYS", "SCENARIO_KEYS", "has_rotor_model", "validate_library"]
+__all__ = ["ATTITUDES", "CONTROLLER_KEYS", "INITIAL_KEYS", "SCENARIO_KEYS", "has_rotor_model", "validate_library"]
 
 #: Attitude kinds of ``[<name>.initial] attitude``.
 ATTITUDES = ("paper", "level", "uniform", "axis_angle")
@@ -170,7 +170,16 @@ SCENARIO_KEYS: dict[str, tuple[_Check | None, bool]] = {
     "initial": (None, False),  # a table, INITIAL_KEYS
     "noise_std": (_noise, False),
     "thrust_max": (_thrust_max, False),
+    "controller": (None, False),  # a table, CONTROLLER_KEYS
 }
+
+#: Keys of a ``[<name>.controller]`` table: the gains and saturation levels of
+#: :class:`~mrpquad_ctrl.params.ControllerParams` that a scenario may set (applied over the
+#: scenario's own: the paper's on the rigid plant, the preset's recommended ones on a realistic
+#: plant). The vehicle model (``m``, ``J``, ``g``) comes from the plant, not from the scenario.
+CONTROLLER_KEYS: tuple[str, ...] = (
+    "k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", "yaw_rate", "jump_rule",
+    "k_q", "k_i", "M_i", "k_iw", "M_iw", "drag_lin", "drag_quad", "tau_c")
 
 #: Keys of a ``[<name>.initial]`` table.
 INITIAL_KEYS: dict[str, _Check] = {
@@ -248,6 +257,23 @@ def _initial(where: str, name: str, spec) -> None:
                             f"\"outward\" only")
 
 
+def _controller(where: str, name: str, spec) -> None:
+    """``[<name>.controller]``: known keys, values a valid ControllerParams accepts."""
+    from .errors import ParameterError
+    from .params import ControllerParams
+
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where}: [{name}] controller must be a table of "
+                            f"{', '.join(CONTROLLER_KEYS)}, got {_shown(spec)}")
+    for k in spec:
+        if k not in CONTROLLER_KEYS:
+            raise _unknown(f"{where}: [{name}.controller]", k, CONTROLLER_KEYS)
+    try:
+        ControllerParams().replace(**spec)
+    except (ParameterError, TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: [{name}.controller] {exc}") from None
+
+
 def _scenario(where: str, name: str, e: dict) -> None:
     for k in e:
         if k not in SCENARIO_KEYS:
@@ -269,6 +295,8 @@ def _scenario(where: str, name: str, e: dict) -> None:
         _trajectory_args(where, name, e["trajectory"], e["trajectory_args"])
     if "initial" in e:
         _initial(where, name, e["initial"])
+    if "controller" in e:
+        _controller(where, name, e["controller"])
     if "accel_fraction" in e and e["trajectory"] != "paper":
         raise ScenarioError(f"{where}: [{name}] accel_fraction applies to trajectory = "
                             f"\"paper\" only (trajectory is {e['trajectory']!r})")

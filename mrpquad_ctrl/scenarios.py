@@ -341,6 +341,8 @@ def _build(name: str, library: str | None, params: ControllerParams | None) -> S
         raise ScenarioError(f"scenario {name!r}: unknown plant {plant!r}")
     if not (plant == "rigid" or plant.startswith("realistic:")):
         raise ScenarioError(f"scenario {name!r}: unknown plant {plant!r}")
+    if params is None and "controller" in e:  # the scenario's own gains over the default ones
+        prm = prm.replace(**e["controller"])
     ns = e.get("noise_std")
     noise = None
     if ns is not None:

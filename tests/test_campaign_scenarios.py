@@ -213,6 +213,12 @@ position = [1.0, 0.0, 0.5]
      ["[a.trajectory_args] unknown key 'radius'", "'hover'", "position"]),
     (('thrust_max = 7.0', 'thrust_max = 7.0\nplant = "realistic:paper"'),
      ["[a] plant", "realistic:<vehicle>", "crazyflie"]),
+    (("[a.trajectory_args]", "[a.controller]\nM_pos = 2.0\n[a.trajectory_args]"),
+     ["[a.controller]", "unknown key 'M_pos'", "M_p", "k_theta"]),
+    (("[a.trajectory_args]", "[a.controller]\nk_v = 5.0\n[a.trajectory_args]"),
+     ["[a.controller]", "k_v", "5.0"]),
+    (("[a.trajectory_args]", "[a.controller]\nm = 1.0\n[a.trajectory_args]"),
+     ["[a.controller]", "unknown key 'm'"]),
 ])
 def test_scenario_file_errors_name_the_field_and_the_allowed_values(tmp_path, edit, needles):
     text = _GOOD.replace(*edit, 1)
@@ -348,3 +354,36 @@ def test_rotor_limit_share_on_the_realistic_plant():
     assert share == pytest.approx(sat[:-1].mean(), abs=1e-12)  # each held over one dt
     rigid = run_campaign("upside_down", ["mrp_hybrid"], runs=1, t_final=0.5)
     assert np.isnan(rigid.metrics["mrp_hybrid"]["rotor_limit_share"][0])
+
+
+# ------------------------------------------------------------------ recovery profile
+
+
+def test_a_scenario_file_sets_the_controller_gains(tmp_path):
+    """``[<name>.controller]`` applies over the scenario's default gains (the trajectory is
+    built with them too); an explicit ``params`` argument still wins."""
+    f = tmp_path / "mine.toml"
+    f.write_text(_GOOD.replace("[a.trajectory_args]",
+                               "[a.controller]\nM_p = 1.5\nk_theta = 80.0\n[a.trajectory_args]"))
+    sc = get_scenario("a", library=f)
+    assert sc.params == ControllerParams().replace(M_p=1.5, k_theta=80.0)
+    assert get_scenario("a", ControllerParams(), library=f).params == ControllerParams()
+
+
+def test_recovery_profile_keeps_the_thrust_inside_the_clamp_and_settles_sooner():
+    """global_fast: the paper's gains with M_p = M_v = 1.9 m/s^2. Its thrust bound
+    m (g + sqrt(3) (M_p + M_v)) stays inside the 7.6 N clamp (so the clamp never binds and
+    Assumption 1 keeps a margin), every run of a 40-run campaign recovers, and the median
+    settling time is below the paper's levels' on the same starts."""
+    fast, paper = get_scenario("global_fast"), get_scenario("global")
+    assert fast.params == paper.params.replace(M_p=1.9, M_v=1.9)
+    bound = fast.params.m * (fast.params.g + math.sqrt(3.0) * (fast.params.M_p
+                                                               + fast.params.M_v))
+    assert bound < fast.thrust_limits[1] and fast.params.accel_bound > 3.0
+    r_fast = run_campaign(fast, ["mrp_hybrid"], runs=40, seed=2)
+    r_paper = run_campaign(paper, ["mrp_hybrid"], runs=40, seed=2)
+    np.testing.assert_array_equal(r_fast.x0, r_paper.x0)
+    m_fast, m_paper = r_fast.metrics["mrp_hybrid"], r_paper.metrics["mrp_hybrid"]
+    assert np.all(m_fast["success"] == 1.0)
+    assert np.nanmax(m_fast["thrust_max"]) <= bound
+    assert np.nanmedian(m_fast["settle_time"]) < 0.8 * np.nanmedian(m_paper["settle_time"])
