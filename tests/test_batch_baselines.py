@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mrpquad_ctrl as mq
-from mrpquad_ctrl.campaigns.batch import CONTROLLERS, simulate_batch
+from mrpquad_ctrl.campaigns.batch import CONTROLLERS, LOG_CHANNELS, simulate_batch
 from mrpquad_ctrl.campaigns.campaign import run_campaign, write_outputs
 from mrpquad_ctrl.controllers import CONTROLLER_NAMES, make_controller
 from mrpquad_ctrl.params import ControllerParams
@@ -75,7 +75,9 @@ def test_batch_baseline_equals_the_sampled_controller(name):
     # the log channels are the baseline's own diagnostics
     att = res.channel("att_err")
     assert np.all((att[:, 0] >= 0.0) & (att[:, 0] <= math.pi))
-    assert np.all(np.isfinite(res.log))
+    rotors = LOG_CHANNELS.index("at_rotor_limit")  # no rotors on the rigid body: NaN
+    assert np.all(np.isfinite(np.delete(res.log, rotors, axis=2)))
+    assert np.all(np.isnan(res.log[:, :, rotors]))
 
 
 def test_a_campaign_runs_every_controller_and_writes_its_outputs(tmp_path):
