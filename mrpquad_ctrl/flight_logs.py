@@ -254,6 +254,10 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     if not rows:
         raise FlightLogError(f"flight log {path} is empty (no header line)")
     header = [h.strip() for h in rows[0]]
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise FlightLogError(f"flight log {path}: the header repeats column(s) "
+                             f"{', '.join(dup)}; each column must appear once")
     data = np.full((len(rows) - 1, len(header)), np.nan)
     for k, r in enumerate(rows[1:]):
         if len(r) != len(header):

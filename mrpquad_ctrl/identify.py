@@ -192,7 +192,7 @@ def _base_values(v: Vehicle) -> dict[str, float]:
             "c_Dy": v.drag[1], "c_Dz": v.drag[2], "k_h": v.k_h}
 
 
-def _expand_hold(hold: Iterable[str]) -> set[str]:
+def _expand_hold(hold: Iterable[str], verb: str = "hold") -> set[str]:
     out: set[str] = set()
     for h in hold:
         h = h.strip()
@@ -203,7 +203,7 @@ def _expand_hold(hold: Iterable[str]) -> set[str]:
         elif h in COEFFICIENTS:
             out.add(h)
         else:
-            raise IdentificationError(f"cannot hold {h!r}: coefficients are "
+            raise IdentificationError(f"cannot {verb} {h!r}: coefficients are "
                                       f"{', '.join(COEFFICIENTS)} (or c_D for all three)")
     return out
 
@@ -404,7 +404,14 @@ def identify(log: FlightLog, base: str | Path | Vehicle = "crazyflie", *,
     if t_range is not None:
         log = _cut(log, t_range)
     held_req = _expand_hold(hold)
-    forced = _expand_hold(fit)
+    forced = _expand_hold(fit, "fit")
+    if forced & set(REQUIRED):
+        raise IdentificationError(f"fit: {', '.join(sorted(forced & set(REQUIRED)))} is always "
+                                  f"fitted; fit= (--fit) takes the optional coefficients "
+                                  f"{', '.join(c for c in COEFFICIENTS if c not in REQUIRED)}")
+    if forced & held_req:
+        raise IdentificationError(f"{', '.join(sorted(forced & held_req))} is both held "
+                                  f"(--hold) and fitted (--fit); give it to one of them")
     dts = np.diff(log.t)
     dt = float(np.median(dts))
     if np.max(np.abs(dts - dt)) > 0.01 * dt:

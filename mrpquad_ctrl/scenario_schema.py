@@ -63,14 +63,21 @@ def _text(_key: str, v) -> None:
         raise _Bad("a non-empty string")
 
 
+#: Largest magnitude of a vector component (m, m/s, rad/s): beyond it a float64 state
+#: cannot resolve the motion (the ulp of 1e300 is 1e284).
+VEC_MAX = 1e6
+
+
 def _vec3(v) -> bool:
-    return isinstance(v, list) and len(v) == 3 and all(_number(c) for c in v)
+    return isinstance(v, list) and len(v) == 3 and all(_number(c) and abs(c) <= VEC_MAX
+                                                       for c in v)
 
 
 def _vec_or(word: str, unit: str) -> _Check:
     def check(_key: str, v) -> None:
         if v != word and not _vec3(v):
-            raise _Bad(f'"{word}" or a list of 3 numbers [x, y, z] ({unit})')
+            raise _Bad(f'"{word}" or a list of 3 numbers [x, y, z] ({unit}), each within '
+                       f'+-{VEC_MAX:g}')
     return check
 
 
@@ -153,6 +160,12 @@ def _thrust_max(_key: str, v) -> None:
     if _number(v):
         if v <= 0:
             raise _Bad(text)
+        from .params import ControllerParams
+
+        weight = ControllerParams().m * ControllerParams().g
+        if v < weight:
+            raise _Bad(f"a number >= the rigid body's weight m g = {weight:.4g} N "
+                       f"(thrust-to-weight >= 1), or a vehicle preset: " + ", ".join(presets))
         return
     if v not in presets:
         raise _Bad(text)
@@ -184,16 +197,16 @@ CONTROLLER_KEYS: tuple[str, ...] = (
 #: Keys of a ``[<name>.initial]`` table.
 INITIAL_KEYS: dict[str, _Check] = {
     "position": _vec_or("reference", "m"),
-    "position_std": _num(0.0, unit="m"),
+    "position_std": _num(0.0, 1e3, unit="m"),
     "velocity": _vec_or("reference", "m/s"),
-    "velocity_max": _num(0.0, unit="m/s"),
+    "velocity_max": _num(0.0, 1e3, unit="m/s"),
     "attitude": _one_of(*ATTITUDES),
     "yaw_deg": _num(-360.0, 360.0, unit="deg"),
     "angle_deg": _angle,
     "axis": _axis,
     "rate": _vec_or("outward", "rad/s"),
-    "rate_norm": _num(0.0, unit="rad/s"),
-    "rate_max": _num(0.0, unit="rad/s"),
+    "rate_norm": _num(0.0, 1e3, unit="rad/s"),
+    "rate_max": _num(0.0, 1e3, unit="rad/s"),
     "mrp_set": _one_of(1, -1),
 }
 

@@ -113,6 +113,10 @@ def _table(library: str | None = None) -> dict:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario library {library or _FILE} is not valid TOML: "
                             f"{exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"scenario file {library} is not UTF-8 text (byte "
+                            f"{exc.object[exc.start]:#04x} at offset {exc.start}); TOML files "
+                            f"must be UTF-8") from None
 
 
 def _library_key(library) -> str | None:
@@ -352,7 +356,15 @@ def _build(name: str, library: str | None, params: ControllerParams | None) -> S
     h0 = initial.get("mrp_set")
     if h0 not in (None, 1, -1):
         raise ScenarioError(f"scenario {name!r}: initial.mrp_set must be 1 or -1, got {h0!r}")
-    return Scenario(name, e["description"], _trajectory(e, prm), prm, float(e["t_final"]),
+    try:
+        traj = _trajectory(e, prm)
+    except ScenarioError:
+        raise
+    except ParameterError as exc:
+        where = "the library" if library is None else f"scenario file {library}"
+        raise ScenarioError(f"{where}: [{name}] trajectory {e['trajectory']!r} "
+                            f"(trajectory_args, gains): {exc}") from None
+    return Scenario(name, e["description"], traj, prm, float(e["t_final"]),
                     plant, initial, noise, h0,
                     initial_state_description=e.get("initial_description", ""),
                     thrust_limits=thrust_limits(e.get("thrust_max")))

@@ -476,6 +476,9 @@ class Hover(Trajectory):
             raise ParameterError(f"position must have shape (3,), got {pos.shape}")
         if not np.all(np.isfinite(pos)):
             raise ParameterError(f"position must be finite, got {pos.tolist()}")
+        if np.any(np.abs(pos) > 1e6):
+            raise ParameterError(f"position must be within +-1e6 m per axis (float64 resolves "
+                                 f"no motion far beyond), got {pos.tolist()}")
         self.position = tuple(float(x) for x in pos)
         self.yaw = _real("yaw", yaw)
         self.climb_rate = _real("climb_rate", climb_rate)

@@ -600,3 +600,92 @@ def test_for_vehicle_takes_a_loaded_vehicle():
     assert mq.ControllerParams.for_vehicle(v) == mq.ControllerParams.for_vehicle("crazyflie")
     with pytest.raises(TypeError, match="a Vehicle, got list"):
         mq.ControllerParams.for_vehicle(["crazyflie"])
+
+
+# ---------------------------------------------------------------- round 2: newer features
+# Scenario files, --robust-spec, identify: each case refused before any run, exit 2, one line.
+_SCENARIO = ('[s]\ndescription = "d"\ntrajectory = "hover"\nt_final = 0.5\nplant = "rigid"\n'
+             '{top}[s.trajectory_args]\nposition = {pos}\n{extra}')
+
+
+def _scenario_file(tmp_path, top: str = "", pos: str = "[0.0, 0.0, 1.0]", extra: str = "",
+                   raw: bytes | None = None) -> Path:
+    path = tmp_path / "sc.toml"
+    if raw is not None:
+        path.write_bytes(raw)
+    else:
+        path.write_text(_SCENARIO.format(top=top, pos=pos, extra=extra))
+    return path
+
+
+@pytest.mark.parametrize("kw, needles", [
+    ({"raw": b'[s]\ndescription = "d\xe4"\n'}, ["is not UTF-8 text", "byte 0xe4"]),
+    ({"raw": b"\xbb\x00\xff binary"}, ["is not UTF-8 text", "byte 0xbb"]),
+    ({"top": "thrust_max = 1e-9\n"}, ["thrust_max must be a number >= the rigid body's weight",
+                                      "4.513 N", "got 1e-09"]),
+    ({"pos": "[1e300, 0.0, 1.0]"}, ["[s] trajectory 'hover'", "within +-1e6 m"]),
+    ({"extra": "[s.initial]\nposition_std = 1e300\n"},
+     ["[s.initial] position_std", "<= 1000 (m)", "got 1e+300"]),
+    ({"extra": "[s.initial]\nvelocity_max = 1e300\n"}, ["velocity_max", "<= 1000 (m/s)"]),
+    ({"extra": "[s.initial]\nrate_max = 1e300\n"}, ["rate_max", "<= 1000 (rad/s)"]),
+    ({"extra": "[s.initial]\nposition = [1e300, 0, 0]\n"},
+     ["[s.initial] position", "each within +-1e+06"]),
+    ({"extra": "[s.controller]\nk_p = nan\n"}, ["[s.controller] k_p must be finite"]),
+    ({"extra": "[s.controller]\nm = 5.0\n"}, ["[s.controller]: unknown key 'm'"]),
+])
+def test_scenario_file_nonsense_is_refused(tmp_path, capsys, kw, needles):
+    from mrpquad_ctrl.cli import main
+
+    path = _scenario_file(tmp_path, **kw)
+    rc = main(["-q", "compare", "--scenario-file", str(path), "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_scenario_file_list_of_a_non_utf8_file(tmp_path):
+    path = _scenario_file(tmp_path, raw=b'[s]\ndescription = "d\xe4"\n')
+    _refused(_cli("compare", "--list", "--scenario-file", str(path)), "is not UTF-8 text")
+
+
+def test_robust_spec_that_is_not_utf8(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_bytes(b'mass_ratio = "x\xe4"\n')
+    proc = _cli("linearize", "--robust", "--robust-spec", str(path), "--out",
+                str(tmp_path / "o"))
+    _refused(proc, "--robust-spec", "not UTF-8 text", "byte 0xe4")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def flight_log(tmp_path_factory) -> Path:
+    import mrpquad_ctrl.flight_logs as fl
+
+    path = tmp_path_factory.mktemp("log") / "log.csv"
+    fl.write_log(fl.realistic_flight_log("crazyflie", t_final=3.0), path)
+    return path
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["--fit", "k_eta"], ["fit: k_eta is always fitted", "optional coefficients c_Dx"]),
+    (["--hold", "c_D", "--fit", "c_Dx"], ["c_Dx is both held (--hold) and fitted (--fit)"]),
+    (["--fit", "banana"], ["cannot fit 'banana'", "coefficients are k_eta"]),
+])
+def test_identify_options_without_effect_or_contradictory(tmp_path, capsys, flight_log, argv,
+                                                         needles):
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", "identify", str(flight_log), "--base", "crazyflie", "--out",
+               str(tmp_path / "o"), *argv])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_identify_log_with_a_repeated_column(tmp_path, flight_log):
+    lines = flight_log.read_text().splitlines()
+    k = next(i for i, s in enumerate(lines) if not s.startswith("#"))
+    lines[k] += ",t"
+    lines[k + 1:] = [s + ",0" for s in lines[k + 1:]]
+    path = tmp_path / "dup.csv"
+    path.write_text("\n".join(lines) + "\n")
+    proc = _cli("identify", str(path), "--base", "crazyflie", "--out", str(tmp_path / "o"))
+    _refused(proc, "the header repeats column(s) t")

@@ -42,6 +42,9 @@ def _spec(path) -> dict:
         raise LinearizeInputError(f"--robust-spec: cannot read {path}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise LinearizeInputError(f"--robust-spec {path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise LinearizeInputError(f"--robust-spec {path}: not UTF-8 text (byte "
+                                  f"{exc.object[exc.start]:#04x} at offset {exc.start})") from None
     bad = sorted(set(spec) - set(SPEC_KEYS))
     if bad:
         raise LinearizeInputError(f"--robust-spec {path}: unknown key(s) {', '.join(bad)}; "
