@@ -689,3 +689,56 @@ def test_identify_log_with_a_repeated_column(tmp_path, flight_log):
     path.write_text("\n".join(lines) + "\n")
     proc = _cli("identify", str(path), "--base", "crazyflie", "--out", str(tmp_path / "o"))
     _refused(proc, "the header repeats column(s) t")
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["--mass-range", "0.5", "2", "1e9"], ["n = 1000000000 points", "more than the grid's"]),
+    (["--mass-range", "0.5", "2", "100000", "--inertia-range", "0.5", "2", "100000"],
+     ["the grid has 10000000000 points, more than 100000"]),
+])
+def test_absurd_robust_grid_is_refused_at_once(tmp_path, capsys, argv, needles):
+    """Both hung (the axis, then the product, were built before the size check)."""
+    from mrpquad_ctrl.analysis.robust import robust_grid
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", "linearize", "--robust", *argv, "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    with pytest.raises(ParameterError, match="more than 100000"):
+        robust_grid(mass_ratio=(0.5, 2.0, 1000), inertia_ratio=(0.5, 2.0, 1000))
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["compare", "--scenario", "hover", "--t-final", "0.105"],
+     ["horizon (0.105 s) must be a whole number of steps of the sample period (0.01 s)",
+      "--t-final 0.1"]),
+    (["simulate", "--scenario", "hover", "--dt", "0.3", "--no-continuous"],
+     ["horizon (20 s) must be a whole number of steps of --dt (0.3 s)", "--t-final 20.1"]),
+])
+def test_horizon_that_is_not_a_whole_number_of_steps(tmp_path, capsys, argv, needles):
+    """The run ended at round(t_final / dt) dt while the outputs recorded t_final."""
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", *argv, "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_simulate_batch_arguments_are_named():
+    from mrpquad_ctrl.campaigns.batch import simulate_batch
+    from mrpquad_models.realistic import RotorcraftParams
+
+    x13 = mq.initial_state(p=(0.0, 0.0, 1.0))[None]
+    plant = RotorcraftParams.from_vehicle("crazyflie")
+    run = {"trajectory": Hover(), "t_final": 0.02}
+    for speeds in (-1e9, 1e300):
+        x17 = np.concatenate([x13[0], np.full(4, speeds)])[None]
+        with pytest.raises(StateError, match=r"rotor speeds of run 0 must lie in \[0, "
+                                             r"omega_max = 2500\] rad/s"):
+            simulate_batch(x17, plant=plant, **run)
+    x17 = np.concatenate([x13[0], np.full(4, 1500.0)])[None]
+    with pytest.raises(ParameterError, match="wind must be 3 finite values"):
+        simulate_batch(x17, plant=plant, wind="north", **run)
+    with pytest.raises(ParameterError, match=r"noise_keys must be 1 integers in \[0, 2\*\*64\)"):
+        simulate_batch(x13, noise_std=np.full(13, 0.01), noise_keys=[-1], **run)
+    with pytest.raises(StateError, match="h0 must be None, [+]1, -1"):
+        simulate_batch(x13, h0="up", **run)

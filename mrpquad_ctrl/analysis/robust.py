@@ -271,6 +271,10 @@ def _evaluate(job):
     return _along_point(trajectory, params, vehicle, dt, substeps, vals)
 
 
+#: Most points of a robust grid (the product over its axes).
+MAX_GRID_POINTS = 100_000
+
+
 def _axis(name: str, spec, allowed: tuple[float, float]) -> list[float]:
     """Grid values of one parameter: a number, or ``(lo, hi, n)``."""
     if spec is None:
@@ -286,6 +290,9 @@ def _axis(name: str, spec, allowed: tuple[float, float]) -> list[float]:
                 from None
         if n < 1 or not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
             raise ParameterError(f"{name} = {spec!r}: need finite lo <= hi and n >= 1")
+        if n > MAX_GRID_POINTS:
+            raise ParameterError(f"{name} = {spec!r}: n = {n} points, more than the grid's "
+                                 f"{MAX_GRID_POINTS} in all")
         vals = list(np.linspace(lo, hi, n)) if n > 1 else [lo]
     bad = [v for v in vals if not allowed[0] <= v <= allowed[1]]
     if bad:
@@ -355,9 +362,11 @@ def robust_grid(params: ControllerParams | None = None, vehicle: str | None = No
             "inertia_ratio": _axis("inertia_ratio", inertia_ratio, (0.1, 10.0)),
             "tau_m": _axis("tau_m", tau_m, (1e-6, 1.0)) or [None],
             "delay": [float(d) for d in delays]}
+    size = math.prod(len(v) for v in axes.values())
+    if size > MAX_GRID_POINTS:
+        raise ParameterError(f"the grid has {size} points, more than {MAX_GRID_POINTS}: use "
+                             f"fewer points per axis")
     combos = list(itertools.product(*axes.values()))
-    if len(combos) > 100_000:
-        raise ParameterError(f"the grid has {len(combos)} points, more than 100 000")
     kind = "hover" if trajectory is None else "along"
     jobs = [(kind, trajectory, params, vehicle, float(dt), int(substeps),
              dict(zip(axes, c))) for c in combos]

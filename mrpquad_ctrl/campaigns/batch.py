@@ -519,6 +519,11 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     if realistic and not np.all(np.isfinite(X[:, N_STATE:])):
         i = int(np.flatnonzero(~np.all(np.isfinite(X[:, N_STATE:]), axis=1))[0])
         raise StateError(f"the rotor speeds of run {i} are not finite: {X[i, N_STATE:]}")
+    if realistic and not np.all((X[:, N_STATE:] >= 0.0) & (X[:, N_STATE:] <= plant.omega_max)):
+        i = int(np.flatnonzero(~np.all((X[:, N_STATE:] >= 0.0)
+                                       & (X[:, N_STATE:] <= plant.omega_max), axis=1))[0])
+        raise StateError(f"the rotor speeds of run {i} must lie in [0, omega_max = "
+                         f"{plant.omega_max:g}] rad/s, got {X[i, N_STATE:]}")
     N = X.shape[0]
     t_final = _check_time("t_final", t_final)
     dt = _check_time("dt", dt)
@@ -561,7 +566,10 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     if code:
         raise StateError(f"initial state or reference of run {i} is not valid (non-finite "
                          f"or non-unit quaternion): x0 = {X[i]}")
-    H0 = np.zeros(N) if h0 is None else np.broadcast_to(np.asarray(h0, float), (N,)).copy()
+    try:
+        H0 = np.zeros(N) if h0 is None else np.broadcast_to(np.asarray(h0, float), (N,)).copy()
+    except (TypeError, ValueError):
+        raise StateError(f"h0 must be None, +1, -1 or {N} of them, got {h0!r}") from None
     if not np.all(np.isin(H0, (-1.0, 0.0, 1.0))):
         raise StateError("h0 must be None, +1 or -1")
     if realistic:
@@ -571,7 +579,10 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     else:
         PP = np.zeros(N_PVEC)
         J, J_inv, m, g, k_norm = plant.J, plant.J_inv, plant.m, plant.g, plant.k_norm
-    W = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
+    try:
+        W = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"wind must be 3 finite values (m/s), got {wind!r}") from None
     if W.shape != (3,) or not np.all(np.isfinite(W)):
         raise ParameterError(f"wind must be 3 finite values (m/s), got {wind!r}")
     if wind is not None and not realistic:
@@ -584,7 +595,11 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
             raise ParameterError("noise_std needs noise_keys (one seed per run)")
         keys = np.zeros(N, dtype=np.uint64)
     else:
-        keys = np.asarray(noise_keys, dtype=np.uint64)
+        try:
+            keys = np.asarray(noise_keys, dtype=np.uint64)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError(f"noise_keys must be {N} integers in [0, 2**64), got "
+                                 f"{noise_keys!r}") from None
         if keys.shape != (N,):
             raise ParameterError(f"noise_keys must have shape ({N},)")
     K = n // log_every + 1

@@ -33,8 +33,10 @@ def finite_number(name: str, x: float, positive: bool = False,
     return float(x)
 
 
-def check_step(dt: float, t_final: float) -> None:
-    """Raise :class:`~mrpquad_ctrl.errors.CLIError` if the step ``--dt`` exceeds the horizon.
+def check_step(dt: float, t_final: float, step: str = "--dt") -> None:
+    """Raise :class:`~mrpquad_ctrl.errors.CLIError` if the step ``--dt`` exceeds the horizon
+    or the horizon is not a whole number of steps (the run would end at ``round(t_final /
+    dt) dt``, not at the ``t_final`` its outputs record).
 
     Parameters
     ----------
@@ -42,6 +44,13 @@ def check_step(dt: float, t_final: float) -> None:
         The step (s).
     t_final : float
         The horizon (s).
+    step : str
+        How to name the step in messages.
     """
     if dt > t_final:
-        raise CLIError(f"--dt ({dt:g} s) must not exceed the horizon ({t_final:g} s)")
+        raise CLIError(f"{step} ({dt:g} s) must not exceed the horizon ({t_final:g} s)")
+    n = round(t_final / dt)
+    if abs(n * dt - t_final) > 1e-9 * t_final:
+        raise CLIError(f"the horizon ({t_final:.12g} s) must be a whole number of steps of "
+                       f"{step} ({dt:g} s), t_final / dt = {t_final / dt:.6g}; e.g. --t-final "
+                       f"{n * dt:.12g}")

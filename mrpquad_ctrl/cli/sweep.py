@@ -16,7 +16,7 @@ import sys
 
 from ..errors import CLIError
 from ..progress import progress_bar, wants_progress
-from .checks import finite_number
+from .checks import check_step, finite_number
 from .output import check_destination, staged_folder
 
 __all__ = ["MAX_HOURS", "MEMORY_SHARE", "campaign_estimate", "connect_scheduler",
@@ -316,6 +316,7 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler: str | None = N
         raise CLIError(f"--min-success must be in [0, 1], got {min_success:g}")
     out = check_destination(args.out, args.overwrite)
     horizon = sc.t_final if tf is None else tf
+    check_step(_SAMPLE_DT, horizon, "the sample period")
     if scheduler is None:
         _check_limits(sc, args.simulator, runs, len(names), horizon, chunk,
                       workers or os.cpu_count() or 1)
