@@ -647,12 +647,18 @@ def test_scenario_file_list_of_a_non_utf8_file(tmp_path):
     _refused(_cli("compare", "--list", "--scenario-file", str(path)), "is not UTF-8 text")
 
 
-def test_robust_spec_that_is_not_utf8(tmp_path):
+@pytest.mark.parametrize("raw, needles", [
+    (b'mass_ratio = "x\xe4"\n', ["--robust-spec", "not UTF-8 text", "byte 0xe4"]),
+    (b"", ["holds no grid", "mass_ratio, inertia_ratio, tau_m, delay"]),  # was: exit 0
+])
+def test_robust_spec_that_is_not_utf8_or_empty(tmp_path, capsys, raw, needles):
+    from mrpquad_ctrl.cli import main
+
     path = tmp_path / "spec.toml"
-    path.write_bytes(b'mass_ratio = "x\xe4"\n')
-    proc = _cli("linearize", "--robust", "--robust-spec", str(path), "--out",
-                str(tmp_path / "o"))
-    _refused(proc, "--robust-spec", "not UTF-8 text", "byte 0xe4")
+    path.write_bytes(raw)
+    rc = main(["-q", "linearize", "--robust", "--robust-spec", str(path), "--out",
+               str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
     assert not (tmp_path / "o").exists()
 
 

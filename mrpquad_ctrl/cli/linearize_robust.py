@@ -45,6 +45,9 @@ def _spec(path) -> dict:
     except UnicodeDecodeError as exc:
         raise LinearizeInputError(f"--robust-spec {path}: not UTF-8 text (byte "
                                   f"{exc.object[exc.start]:#04x} at offset {exc.start})") from None
+    if not spec:
+        raise LinearizeInputError(f"--robust-spec {path} holds no grid: give at least one of "
+                                  f"the keys {', '.join(SPEC_KEYS)}")
     bad = sorted(set(spec) - set(SPEC_KEYS))
     if bad:
         raise LinearizeInputError(f"--robust-spec {path}: unknown key(s) {', '.join(bad)}; "
