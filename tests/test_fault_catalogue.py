@@ -748,3 +748,25 @@ def test_simulate_batch_arguments_are_named():
         simulate_batch(x13, noise_std=np.full(13, 0.01), noise_keys=[-1], **run)
     with pytest.raises(StateError, match="h0 must be None, [+]1, -1"):
         simulate_batch(x13, h0="up", **run)
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["compare", "--list", "--scenario", "hover"],
+     ["--list prints the library and exits; --scenario has no effect with it"]),
+    (["compare", "--list", "--out", "o", "--t-final", "1"], ["--out, --t-final has no effect"]),
+    (["sweep", "--runs", "2", "--workers", "2", "--out", "o"],
+     ["--workers sets the processes of a local --simulator continuous sweep",
+      "no effect with --simulator sampled"]),
+    (["sweep", "--runs", "2", "--workers", "2", "--simulator", "continuous", "--controllers",
+      "mrp_hybrid", "--scheduler", "tcp://127.0.0.1:1", "--out", "o"],
+     ["--workers", "no effect with --scheduler"]),
+])
+def test_campaign_options_without_effect_are_refused(tmp_path, capsys, monkeypatch, argv,
+                                                     needles):
+    """All four exited 0, the option silently ignored."""
+    from mrpquad_ctrl.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    rc = main(["-q", *argv])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert list(tmp_path.iterdir()) == []

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import CLIError
 from .sweep import run_and_write
 
 __all__ = ["format_library", "run"]
@@ -45,6 +46,17 @@ def run(args: argparse.Namespace) -> int:
         The exit status.
     """
     if args.list:
+        from .parser import _DEFAULT_CONTROLLERS
+
+        ignored = [opt for opt, v, default in (
+            ("--scenario", args.scenario, None), ("--out", args.out, None),
+            ("--overwrite", args.overwrite, False), ("--t-final", args.t_final, None),
+            ("--thrust-clamp", args.thrust_clamp, "scenario"), ("--seed", args.seed, 0),
+            ("--simulator", args.simulator, "sampled"), ("--min-success", args.min_success, 0.0),
+            ("--controllers", args.controllers, _DEFAULT_CONTROLLERS)) if v != default]
+        if ignored:
+            raise CLIError(f"--list prints the library and exits; {', '.join(ignored)} "
+                           f"has no effect with it (only --scenario-file does)")
         print(format_library(args.scenario_file))
         return 0
     return run_and_write(args, 1)

@@ -372,5 +372,9 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--chunk must be >= 1, got {args.chunk}")
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and (args.simulator != "continuous" or args.scheduler):
+        raise CLIError("--workers sets the processes of a local --simulator continuous sweep; "
+                       "it has no effect with " + ("--scheduler" if args.scheduler else
+                                                   f"--simulator {args.simulator}"))
     return run_and_write(args, args.runs, scheduler=args.scheduler, chunk=args.chunk,
                          workers=args.workers)
