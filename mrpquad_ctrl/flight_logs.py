@@ -97,7 +97,7 @@ def _block(name: str, value, n: int | None) -> np.ndarray:
     if bad.any():
         row, col = (np.argwhere(bad)[0].tolist() + [0])[:2]
         raise FlightLogError(f"log column {cols[col]} is not finite at row {row} "
-                             f"({a.reshape(a.shape[0], -1)[row, col]!r}); remove or fill the "
+                             f"({float(a.reshape(a.shape[0], -1)[row, col])!r}); remove or fill the "
                              f"gap before identification")
     a.setflags(write=False)
     return a
@@ -157,7 +157,7 @@ class FlightLog:
         if np.any(np.diff(t) <= 0.0):
             k = int(np.argmax(np.diff(t) <= 0.0))
             raise FlightLogError(f"log column t must be strictly increasing; row {k + 1} "
-                                 f"({t[k + 1]!r}) follows {t[k]!r}")
+                                 f"({float(t[k + 1])!r}) follows {float(t[k])!r}")
         put(self, "t", t)
         for name in ("p", "v", "q", "w"):
             put(self, name, _block(name, getattr(self, name), n))
