@@ -600,3 +600,173 @@ def test_for_vehicle_takes_a_loaded_vehicle():
     assert mq.ControllerParams.for_vehicle(v) == mq.ControllerParams.for_vehicle("crazyflie")
     with pytest.raises(TypeError, match="a Vehicle, got list"):
         mq.ControllerParams.for_vehicle(["crazyflie"])
+
+
+# ---------------------------------------------------------------- round 2: newer features
+# Scenario files, --robust-spec, identify: each case refused before any run, exit 2, one line.
+_SCENARIO = ('[s]\ndescription = "d"\ntrajectory = "hover"\nt_final = 0.5\nplant = "rigid"\n'
+             '{top}[s.trajectory_args]\nposition = {pos}\n{extra}')
+
+
+def _scenario_file(tmp_path, top: str = "", pos: str = "[0.0, 0.0, 1.0]", extra: str = "",
+                   raw: bytes | None = None) -> Path:
+    path = tmp_path / "sc.toml"
+    if raw is not None:
+        path.write_bytes(raw)
+    else:
+        path.write_text(_SCENARIO.format(top=top, pos=pos, extra=extra))
+    return path
+
+
+@pytest.mark.parametrize("kw, needles", [
+    ({"raw": b'[s]\ndescription = "d\xe4"\n'}, ["is not UTF-8 text", "byte 0xe4"]),
+    ({"raw": b"\xbb\x00\xff binary"}, ["is not UTF-8 text", "byte 0xbb"]),
+    ({"top": "thrust_max = 1e-9\n"}, ["thrust_max must be a number >= the rigid body's weight",
+                                      "4.513 N", "got 1e-09"]),
+    ({"pos": "[1e300, 0.0, 1.0]"}, ["[s] trajectory 'hover'", "within +-1e6 m"]),
+    ({"extra": "[s.initial]\nposition_std = 1e300\n"},
+     ["[s.initial] position_std", "<= 1000 (m)", "got 1e+300"]),
+    ({"extra": "[s.initial]\nvelocity_max = 1e300\n"}, ["velocity_max", "<= 1000 (m/s)"]),
+    ({"extra": "[s.initial]\nrate_max = 1e300\n"}, ["rate_max", "<= 1000 (rad/s)"]),
+    ({"extra": "[s.initial]\nposition = [1e300, 0, 0]\n"},
+     ["[s.initial] position", "each within +-1e+06"]),
+    ({"extra": "[s.controller]\nk_p = nan\n"}, ["[s.controller] k_p must be finite"]),
+    ({"extra": "[s.controller]\nm = 5.0\n"}, ["[s.controller]: unknown key 'm'"]),
+])
+def test_scenario_file_nonsense_is_refused(tmp_path, capsys, kw, needles):
+    from mrpquad_ctrl.cli import main
+
+    path = _scenario_file(tmp_path, **kw)
+    rc = main(["-q", "compare", "--scenario-file", str(path), "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_scenario_file_list_of_a_non_utf8_file(tmp_path):
+    path = _scenario_file(tmp_path, raw=b'[s]\ndescription = "d\xe4"\n')
+    _refused(_cli("compare", "--list", "--scenario-file", str(path)), "is not UTF-8 text")
+
+
+@pytest.mark.parametrize("raw, needles", [
+    (b'mass_ratio = "x\xe4"\n', ["--robust-spec", "not UTF-8 text", "byte 0xe4"]),
+    (b"", ["holds no grid", "mass_ratio, inertia_ratio, tau_m, delay"]),  # was: exit 0
+])
+def test_robust_spec_that_is_not_utf8_or_empty(tmp_path, capsys, raw, needles):
+    from mrpquad_ctrl.cli import main
+
+    path = tmp_path / "spec.toml"
+    path.write_bytes(raw)
+    rc = main(["-q", "linearize", "--robust", "--robust-spec", str(path), "--out",
+               str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def flight_log(tmp_path_factory) -> Path:
+    import mrpquad_ctrl.flight_logs as fl
+
+    path = tmp_path_factory.mktemp("log") / "log.csv"
+    fl.write_log(fl.realistic_flight_log("crazyflie", t_final=3.0), path)
+    return path
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["--fit", "k_eta"], ["fit: k_eta is always fitted", "optional coefficients c_Dx"]),
+    (["--hold", "c_D", "--fit", "c_Dx"], ["c_Dx is both held (--hold) and fitted (--fit)"]),
+    (["--fit", "banana"], ["cannot fit 'banana'", "coefficients are k_eta"]),
+])
+def test_identify_options_without_effect_or_contradictory(tmp_path, capsys, flight_log, argv,
+                                                         needles):
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", "identify", str(flight_log), "--base", "crazyflie", "--out",
+               str(tmp_path / "o"), *argv])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_identify_log_with_a_repeated_column(tmp_path, flight_log):
+    lines = flight_log.read_text().splitlines()
+    k = next(i for i, s in enumerate(lines) if not s.startswith("#"))
+    lines[k] += ",t"
+    lines[k + 1:] = [s + ",0" for s in lines[k + 1:]]
+    path = tmp_path / "dup.csv"
+    path.write_text("\n".join(lines) + "\n")
+    proc = _cli("identify", str(path), "--base", "crazyflie", "--out", str(tmp_path / "o"))
+    _refused(proc, "the header repeats column(s) t")
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["--mass-range", "0.5", "2", "1e9"], ["n = 1000000000 points", "more than the grid's"]),
+    (["--mass-range", "0.5", "2", "100000", "--inertia-range", "0.5", "2", "100000"],
+     ["the grid has 10000000000 points, more than 100000"]),
+])
+def test_absurd_robust_grid_is_refused_at_once(tmp_path, capsys, argv, needles):
+    """Both hung (the axis, then the product, were built before the size check)."""
+    from mrpquad_ctrl.analysis.robust import robust_grid
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", "linearize", "--robust", *argv, "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    with pytest.raises(ParameterError, match="more than 100000"):
+        robust_grid(mass_ratio=(0.5, 2.0, 1000), inertia_ratio=(0.5, 2.0, 1000))
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["compare", "--scenario", "hover", "--t-final", "0.105"],
+     ["horizon (0.105 s) must be a whole number of steps of the sample period (0.01 s)",
+      "--t-final 0.1"]),
+    (["simulate", "--scenario", "hover", "--dt", "0.3", "--no-continuous"],
+     ["horizon (20 s) must be a whole number of steps of --dt (0.3 s)", "--t-final 20.1"]),
+])
+def test_horizon_that_is_not_a_whole_number_of_steps(tmp_path, capsys, argv, needles):
+    """The run ended at round(t_final / dt) dt while the outputs recorded t_final."""
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", *argv, "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert not (tmp_path / "o").exists()
+
+
+def test_simulate_batch_arguments_are_named():
+    from mrpquad_ctrl.campaigns.batch import simulate_batch
+    from mrpquad_models.realistic import RotorcraftParams
+
+    x13 = mq.initial_state(p=(0.0, 0.0, 1.0))[None]
+    plant = RotorcraftParams.from_vehicle("crazyflie")
+    run = {"trajectory": Hover(), "t_final": 0.02}
+    for speeds in (-1e9, 1e300):
+        x17 = np.concatenate([x13[0], np.full(4, speeds)])[None]
+        with pytest.raises(StateError, match=r"rotor speeds of run 0 must lie in \[0, "
+                                             r"omega_max = 2500\] rad/s"):
+            simulate_batch(x17, plant=plant, **run)
+    x17 = np.concatenate([x13[0], np.full(4, 1500.0)])[None]
+    with pytest.raises(ParameterError, match="wind must be 3 finite values"):
+        simulate_batch(x17, plant=plant, wind="north", **run)
+    with pytest.raises(ParameterError, match=r"noise_keys must be 1 integers in \[0, 2\*\*64\)"):
+        simulate_batch(x13, noise_std=np.full(13, 0.01), noise_keys=[-1], **run)
+    with pytest.raises(StateError, match="h0 must be None, [+]1, -1"):
+        simulate_batch(x13, h0="up", **run)
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["compare", "--list", "--scenario", "hover"],
+     ["--list prints the library and exits; --scenario has no effect with it"]),
+    (["compare", "--list", "--out", "o", "--t-final", "1"], ["--out, --t-final has no effect"]),
+    (["sweep", "--runs", "2", "--workers", "2", "--out", "o"],
+     ["--workers sets the processes of a local --simulator continuous sweep",
+      "no effect with --simulator sampled"]),
+    (["sweep", "--runs", "2", "--workers", "2", "--simulator", "continuous", "--controllers",
+      "mrp_hybrid", "--scheduler", "tcp://127.0.0.1:1", "--out", "o"],
+     ["--workers", "no effect with --scheduler"]),
+])
+def test_campaign_options_without_effect_are_refused(tmp_path, capsys, monkeypatch, argv,
+                                                     needles):
+    """All four exited 0, the option silently ignored."""
+    from mrpquad_ctrl.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    rc = main(["-q", *argv])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
+    assert list(tmp_path.iterdir()) == []

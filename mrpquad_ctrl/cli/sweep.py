@@ -16,7 +16,7 @@ import sys
 
 from ..errors import CLIError
 from ..progress import progress_bar, wants_progress
-from .checks import finite_number
+from .checks import check_step, finite_number
 from .output import check_destination, staged_folder
 
 __all__ = ["MAX_HOURS", "MEMORY_SHARE", "campaign_estimate", "connect_scheduler",
@@ -316,6 +316,7 @@ def run_and_write(args: argparse.Namespace, runs: int, scheduler: str | None = N
         raise CLIError(f"--min-success must be in [0, 1], got {min_success:g}")
     out = check_destination(args.out, args.overwrite)
     horizon = sc.t_final if tf is None else tf
+    check_step(_SAMPLE_DT, horizon, "the sample period")
     if scheduler is None:
         _check_limits(sc, args.simulator, runs, len(names), horizon, chunk,
                       workers or os.cpu_count() or 1)
@@ -371,5 +372,9 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--chunk must be >= 1, got {args.chunk}")
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and (args.simulator != "continuous" or args.scheduler):
+        raise CLIError("--workers sets the processes of a local --simulator continuous sweep; "
+                       "it has no effect with " + ("--scheduler" if args.scheduler else
+                                                   f"--simulator {args.simulator}"))
     return run_and_write(args, args.runs, scheduler=args.scheduler, chunk=args.chunk,
                          workers=args.workers)
