@@ -265,8 +265,12 @@ def trim_hover(cl: ClosedLoop, x_guess=None, tol: float = TRIM_TOL) -> Trim:
                     f"|sigma_p| < M_p bounds the thrust correction)")
         return TrimError(msg)
 
-    if op.states is None or not res.success:
-        raise _fail(f"root finder did not converge ({' '.join(str(res.message).split())})")
+    why = " ".join(str(res.message).split())
+    if op.states is None:
+        raise _fail(f"root finder did not converge ({why})")
+    # res.success is not the test: started on an exact equilibrium (the default guess is
+    # one, to round-off, for a mass-matched hover) MINPACK's hybrd may report "xtol too
+    # small, no further improvement" without moving; the residual below decides.
     x = np.asarray(op.states, dtype=float).copy()
     if not np.all(np.isfinite(x)):
         raise _fail("non-finite trim state")
@@ -274,7 +278,8 @@ def trim_hover(cl: ClosedLoop, x_guess=None, tol: float = TRIM_TOL) -> Trim:
     f = np.asarray(cl.sys.dynamics(0.0, x, u0), dtype=float)
     resid = float(np.max(np.abs(f - dx0)))
     if not resid < tol:
-        raise _fail(f"residual {resid:.3g} >= {tol:g}")
+        raise _fail(f"residual {resid:.3g} >= {tol:g}" + ("" if res.success else
+                                                            f"; root finder: {why}"))
     y = np.asarray(cl.sys.output(0.0, x, u0), dtype=float)
     q = x[6:10]
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q[1] ** 2 + q[2] ** 2)))))
