@@ -119,3 +119,9 @@ class AssumptionWarning(UserWarning):
     """A reference sample met by a running controller violates Assumption 1 of the paper
     (``|p_d''| >= g - sqrt(3)(M_p + M_v)``, eq 9, or ``e3' R_r e3 < 0``): the thrust
     direction may be undefined and the convergence guarantee is void from there on."""
+
+
+class StaleGainsWarning(UserWarning):
+    """A vehicle file's stored gains were tuned (``mrpquad tune``) for other vehicle
+    parameters than the ones loaded (its ``[tuning]`` fingerprint no longer matches, e.g.
+    ``tau_m`` was raised): they are not used; the gains are re-derived from the tuning rule."""

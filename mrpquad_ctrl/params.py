@@ -302,6 +302,13 @@ class ControllerParams:
         ParameterError
             Unknown preset (the message lists them) or invalid data.
 
+        Warns
+        -----
+        StaleGainsWarning
+            The file's gains were tuned (``mrpquad tune``) for other physical data than the
+            vehicle's (fingerprint mismatch): the rule's gains are used instead
+            (:meth:`~mrpquad_ctrl.vehicles.Vehicle.stored_gains`).
+
         Returns
         -------
         ControllerParams
@@ -317,7 +324,7 @@ class ControllerParams:
         """
         v = load_vehicle(name)
         return cls.recommended(v.mass, v.inertia, v.tau_m,
-                               **{**v.drag_feedforward, **v.controller, **overrides})
+                               **{**v.drag_feedforward, **v.stored_gains(), **overrides})
 
     def replace(self, **changes) -> ControllerParams:
         """A copy with some fields changed (validated again).

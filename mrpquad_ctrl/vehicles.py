@@ -18,7 +18,17 @@ File layout (units SI)::
                  k_d (rotor drag, kg/rad), k_z (induced inflow, kg/rad),
                  k_h (translational lift, kg/m), k_flap (flapping moment, kg m/rad),
                  tau_m (first-order motor time constant, s), speed_min, speed_max (rad/s)
-    [controller] k_p, k_v, k_omega, k_theta, k_b, k_q, M_p, M_v, delta
+    [controller] k_p, k_v, k_omega, k_theta, k_b, k_q, M_p, M_v, delta, k_i, M_i, k_iw, M_iw
+    [tuning]     written by ``mrpquad tune --write-vehicle``: command (the command line that
+                 produced the [controller] table), fingerprint (of the physical data above,
+                 :func:`fingerprint`), tuned_for (the main values it covers, readable),
+                 and the tuning's result (meets_constraints, score, margins)
+
+A ``[controller]`` table under a ``[tuning]`` record is used only while the vehicle's
+physical data still match the fingerprint; otherwise (a copy with another ``tau_m``, say) the
+gains are re-derived from the tuning rule with a :class:`~mrpquad_ctrl.errors.StaleGainsWarning`
+(:meth:`Vehicle.stored_gains`). A ``[controller]`` table without a record (written by hand,
+as the paper preset's) is always used.
 
 The rotor terms follow RotorPy's multirotor model (rotor thrust ``k_eta w^2``, yaw moment
 ``k_m w^2``, rotor drag ``-w diag(k_d, k_d, k_z) v_body``, motor ``w' = (w_cmd - w)/tau_m``).
@@ -27,15 +37,18 @@ This module imports neither numba nor any simulator.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError, ParameterTypeError
+from .errors import ParameterError, ParameterTypeError, StaleGainsWarning
 
 #: Keys of a preset's ``[controller]`` table (fields of ControllerParams).
 CONTROLLER_KEYS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "k_q", "M_p", "M_v", "delta",
@@ -48,12 +61,23 @@ _ROTOR_SCALARS = ("arm_length", "k_eta", "k_m", "k_d", "k_z", "k_h", "k_flap", "
 #: The keys a vehicle file may hold, per table (``None``: the top level). Anything else is
 #: refused (a misspelt ``masss`` must not fall back silently).
 SCHEMA: dict[str | None, tuple[str, ...]] = {
-    None: ("name", "description", "body", "rotors", "controller"),
+    None: ("name", "description", "body", "rotors", "controller", "tuning"),
     "body": ("mass", "inertia", "drag"),
     "rotors": ("mixer", "arm_length", "positions", "directions", "speed_min", "speed_max",
                *_ROTOR_SCALARS),
     "controller": CONTROLLER_KEYS,
+    "tuning": ("command", "fingerprint", "tuned_for", "tool_version", "date", "grid",
+               "meets_constraints", "score", "input_disk_gm_db", "input_disk_pm_deg",
+               "output_disk_gm_db", "output_disk_pm_deg"),
 }
+
+#: The physical data a fingerprint covers (:func:`fingerprint`): everything but the names,
+#: the description and the gains.
+FINGERPRINT_FIELDS = ("mass", "inertia", "drag", "mixer", "arm_length", "rotor_positions",
+                      "rotor_directions", "k_eta", "k_m", "k_d", "k_z", "k_h", "k_flap",
+                      "tau_m", "speed_min", "speed_max")
+#: The values a ``[tuning]`` record repeats readably (``tuned_for``), to name what changed.
+TUNED_FOR_FIELDS = ("mass", "inertia", "k_eta", "k_m", "k_d", "k_z", "tau_m", "speed_max")
 
 #: Plausible ranges (inclusive) of the physical data: a multirotor from a 1 g micro drone
 #: to a 1 t cargo vehicle. A value outside is a typo or a unit error, refused with its range.
@@ -163,9 +187,12 @@ class Vehicle:
     speed_min, speed_max : float
         Rotor speed limits (rad/s), possibly infinite (ideal actuators).
     controller : dict
-        The recommended gains (:data:`CONTROLLER_KEYS`).
+        The gains of the file's ``[controller]`` table (:data:`CONTROLLER_KEYS`); read them
+        through :meth:`stored_gains`, which checks the tuning record.
     source : str
         The file it was read from.
+    tuning : dict
+        The file's ``[tuning]`` record (empty: the gains, if any, were set by hand).
     """
 
     name: str
@@ -188,6 +215,7 @@ class Vehicle:
     speed_max: float
     controller: dict = field(default_factory=dict, compare=False)
     source: str = ""
+    tuning: dict = field(default_factory=dict, compare=False)
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -216,10 +244,100 @@ class Vehicle:
         return {"drag_lin": (n_w * self.k_d, n_w * self.k_d, n_w * self.k_z),
                 "drag_quad": tuple(float(c) / self.mass for c in self.drag)}
 
+    def stored_gains(self) -> dict:
+        """The ``[controller]`` gains that apply to this vehicle's physical data.
+
+        Returns
+        -------
+        dict
+            ``controller`` when there is no tuning record or its fingerprint matches
+            :func:`fingerprint` of this vehicle; else ``{}`` (the caller derives the gains
+            from the tuning rule), with a :class:`~mrpquad_ctrl.errors.StaleGainsWarning`
+            naming the values that changed.
+        """
+        if not self.tuning or not self.controller:
+            return dict(self.controller)
+        now = fingerprint(self)
+        if self.tuning.get("fingerprint") == now:
+            return dict(self.controller)
+        was = self.tuning.get("tuned_for", {})
+        cur = tuned_for(self)
+        changed = [f"{k} {was[k]!r} -> {cur[k]!r}" for k in cur
+                   if k in was and was[k] != cur[k]]
+        what = "; ".join(changed) if changed else "a value not listed in tuned_for"
+        warnings.warn(
+            f"{self.source or self.name}: the stored [controller] gains were tuned for other "
+            f"vehicle parameters (fingerprint {self.tuning.get('fingerprint')}, now {now}; "
+            f"changed: {what}); not using them: gains re-derived from the tuning rule. "
+            f"Re-run `mrpquad tune --vehicle FILE --write-vehicle FILE` to tune for the new "
+            f"parameters", StaleGainsWarning, stacklevel=3)
+        return {}
+
     @property
     def thrust_to_weight(self) -> float:
         """Maximum total thrust over weight (inf for ideal actuators)."""
         return len(self.rotor_positions) * self.k_eta * self.speed_max ** 2 / (self.mass * 9.81)
+
+def _plain(x):
+    if isinstance(x, tuple):
+        return [_plain(a) for a in x]
+    return x
+
+
+def _values(vehicle: Vehicle, fields: tuple[str, ...]) -> dict:
+    return {k: _plain(getattr(vehicle, k)) for k in fields}
+
+
+def tuned_for(vehicle: Vehicle) -> dict:
+    """The readable summary of a tuning record (:data:`TUNED_FOR_FIELDS`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+
+    Returns
+    -------
+    dict
+        Field -> value (the inertia as nested lists), TOML-writable.
+    """
+    return _values(vehicle, TUNED_FOR_FIELDS)
+
+
+def fingerprint(vehicle: Vehicle) -> str:
+    """A short hash of a vehicle's physical data (:data:`FINGERPRINT_FIELDS`).
+
+    Two vehicles have the same fingerprint exactly when all those values are equal (as
+    floats): the name, description, file and gains do not enter.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+
+    Returns
+    -------
+    str
+        ``"sha256:"`` and the first 16 hex digits of the SHA-256 of the values' JSON.
+    """
+    text = json.dumps(_values(vehicle, FINGERPRINT_FIELDS), sort_keys=True, allow_nan=True)
+    return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def _tuning_record(t, source: str) -> dict:
+    if t is None:
+        return {}
+    where = f"{source} [tuning]"
+    if not isinstance(t, dict):
+        raise ParameterError(f"{where} must be a table")
+    for key in ("command", "fingerprint"):
+        if not isinstance(t.get(key), str) or not t[key]:
+            raise ParameterError(f"{where} lacks {key!r} (a non-empty string): a tuning "
+                                 f"record without it cannot tell whether the gains fit")
+    if "tuned_for" in t and not isinstance(t["tuned_for"], dict):
+        raise ParameterError(f"{where} tuned_for must be a table")
+    return dict(t)
+
 
 def _parse(data: dict, source: str) -> Vehicle:
     def table(key: str) -> dict:
@@ -301,7 +419,8 @@ def _parse(data: dict, source: str) -> Vehicle:
     return Vehicle(name=name, description=str(data.get("description", "")), mass=mass,
                    inertia=inertia, drag=drag, mixer=mixer, rotor_positions=pos,
                    rotor_directions=tuple(int(d) for d in dirs), speed_min=lo, speed_max=hi,
-                   controller=gains, source=source, **sc)
+                   controller=gains, source=source,
+                   tuning=_tuning_record(data.get("tuning"), source), **sc)
 
 
 def load_vehicle(name: str | Path | Vehicle) -> Vehicle:

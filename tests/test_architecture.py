@@ -24,7 +24,8 @@ PACKAGES = {"mrpquad_ctrl": "mrpquad_ctrl", "mrpquad_models": "models", "mrpquad
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("mrpquad_ctrl.signals", "mrpquad_ctrl.errors", "mrpquad_ctrl._version"),
     ("mrpquad_ctrl.params", "mrpquad_ctrl.rotations", "mrpquad_ctrl.trajectory", "mrpquad_ctrl",
-     "mrpquad_ctrl.fmi", "mrpquad_ctrl.vehicles", "mrpquad_ctrl.tuning_rule",
+     "mrpquad_ctrl.fmi", "mrpquad_ctrl.vehicles", "mrpquad_ctrl.vehicle_file",
+     "mrpquad_ctrl.tuning_rule",
      "mrpquad_ctrl.flat", "mrpquad_ctrl.reference_tape", "mrpquad_ctrl.tune_grids",
      "mrpquad_models", "mrpquad_models."),
     ("mrpquad_ctrl.law",),
@@ -244,15 +245,16 @@ def test_every_package_is_shipped():
 
 def test_tune_help_counts_the_candidates_it_evaluates():
     """``mrpquad tune --help`` states each grid's size as the search enumerates it."""
-    from mrpquad_ctrl.analysis.tune import _grid
+    import math
+
+    from mrpquad_ctrl.analysis.tune import _candidates
     from mrpquad_ctrl.cli.parser import build_parser
     from mrpquad_ctrl.params import ControllerParams
-    from mrpquad_ctrl.tune_grids import GRIDS, grid_size
+    from mrpquad_ctrl.tune_grids import AXES, GRIDS, grid_size
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     text = " ".join(sub.choices["tune"].format_help().split())
     for g in GRIDS:
-        n = len(_grid(ControllerParams(), g))
-        assert n == grid_size(g)
+        n = len(_candidates(ControllerParams(), g))
+        assert n == grid_size(g) == 1 + math.prod(len(GRIDS[g][a]) for a in AXES)
         assert f"{g}: {n} candidates" in text, text
-    assert grid_size("full") == 73 and grid_size("small") == 5
