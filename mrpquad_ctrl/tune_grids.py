@@ -2,22 +2,39 @@
 
 :mod:`mrpquad_ctrl.analysis.tune` searches them; the command-line parser reads them to state
 in ``mrpquad tune --help`` how many candidates each grid evaluates, without importing the
-analysis.
+analysis (one source: the count printed is the count evaluated, checked by
+``tests/test_tune_pareto.py``).
+
+Axes (multipliers of the tuning rule's gains, except ``k_theta`` and ``share``):
+
+* ``k_p``, ``k_v`` -- position and velocity gains of (16);
+* ``k_q`` -- attitude stiffness: ``k_q`` and ``k_b`` together (``omega*`` of (32) reads
+  ``k_b / k_q`` and stays the same);
+* ``k_omega`` -- angular-rate damping of (34);
+* ``k_theta`` -- MRP error gain of (32), 1/s (values, not multipliers);
+* ``share`` -- integral share: ``k_i = share * k_p (k_p + k_v)`` with the candidate's own
+  ``k_p``, ``k_v`` (the Routh limit is share 1; the rule takes 0.25).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["GRIDS", "grid_size"]
+__all__ = ["AXES", "GRIDS", "grid_size"]
 
-#: Multipliers of the tuning rule's gains per grid: k_p, k_v, attitude (k_q and k_b together),
-#: k_omega; and k_theta values (1/s).
+#: The grid axes, in the order candidates are enumerated.
+AXES = ("k_p", "k_v", "k_q", "k_omega", "k_theta", "share")
+
+#: Values per axis per grid. ``tiny`` is for tests; ``coarse`` a quick look (about a minute
+#: per vehicle); ``full`` the search behind the presets' stored gains.
 GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
-    "small": {"k_p": (0.5,), "k_v": (0.5, 1.0), "k_q": (0.03, 0.1), "k_omega": (0.2,),
-              "k_theta": (20.0,)},
-    "full": {"k_p": (0.5, 1.0), "k_v": (0.5, 1.0), "k_q": (0.03, 0.1, 1.0),
-             "k_omega": (0.2, 1.0), "k_theta": (20.0, 50.0, 100.0)},
+    "tiny": {"k_p": (1.0,), "k_v": (1.0,), "k_q": (2.0,), "k_omega": (4.0,),
+             "k_theta": (100.0,), "share": (0.05, 0.25)},
+    "coarse": {"k_p": (0.5, 1.0), "k_v": (1.0,), "k_q": (1.0, 2.0), "k_omega": (1.0, 2.0),
+               "k_theta": (100.0, 200.0), "share": (0.05, 0.25)},
+    "full": {"k_p": (0.5, 0.75, 1.0), "k_v": (1.0,), "k_q": (1.0, 1.5, 2.0),
+             "k_omega": (1.0, 2.0, 4.0), "k_theta": (100.0, 200.0),
+             "share": (0.05, 0.12, 0.25)},
 }
 
 
@@ -26,12 +43,12 @@ def grid_size(grid: str) -> int:
 
     Parameters
     ----------
-    grid : {"small", "full"}
+    grid : {"tiny", "coarse", "full"}
         A key of :data:`GRIDS`.
 
     Returns
     -------
     int
-        ``1 + `` the product of the grid's axis lengths (the full grid: 73).
+        ``1 + `` the product of the grid's axis lengths (the full grid: 163).
     """
-    return 1 + math.prod(len(v) for v in GRIDS[grid].values())
+    return 1 + math.prod(len(GRIDS[grid][a]) for a in AXES)

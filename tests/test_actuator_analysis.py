@@ -98,27 +98,6 @@ def test_linearize_cli_vehicle(tmp_path, capsys):
                  "--out", str(tmp_path / "s")]) == 2
 
 
-def test_tune_crazyflie(tmp_path):
-    out = tmp_path / "tune"
-    assert main(["-q", "tune", "--vehicle", "crazyflie", "--dt", "0.01", "--grid", "small",
-                 "--out", str(out)]) == 0
-    d = json.loads((out / "report.json").read_text())
-    ch = d["chosen"]
-    assert d["meets_all"] and ch["failed"] == []
-    assert ch["verdict"]["stable"] and ch["verdict"]["disk_gm_db"] >= 6.0
-    assert ch["verdict"]["delay_margin_samples"] >= 2.0
-    assert all(m["saturated_fraction"] == 0.0 and m["converged"]
-               for m in ch["manoeuvres"].values())
-    paper = ControllerParams()
-    assert any(abs(ch["gains"][k] - getattr(paper, k)) > 1e-9 * abs(getattr(paper, k))
-               for k in ch["gains"])
-    # the rule's own gains are recorded first; with the rotor-lag compensation (D13) they
-    # meet the margin criteria on this vehicle (they failed them before: 0.4 dB)
-    assert d["candidates"][0]["name"] == "rule" and "disk_gm" not in d["candidates"][0][
-        "failed"]
-    assert {"poles.png", "margins.png", "report.md"} <= {p.name for p in out.iterdir()}
-
-
 def test_tune_bad_vehicle_file(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\n[body]\nmass = -1\n', encoding="utf-8")

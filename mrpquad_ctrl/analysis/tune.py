@@ -1,24 +1,35 @@
-"""Gain tuning for a vehicle: the tuning rule refined by a small bounded grid search.
+"""Margin-constrained gain tuning: tracking error against robustness, a Pareto front.
 
-:func:`tune_vehicle` starts from :meth:`ControllerParams.recommended <mrpquad_ctrl.params.ControllerParams.recommended>` (the
-documented scaling rule) and scores every candidate of a coarse grid of multipliers on the
-rule's ``k_p``, ``k_v``, attitude stiffness (``k_q`` and ``k_b`` together, which keeps
-``omega*`` unchanged), ``k_omega`` and on ``k_theta`` against these criteria, in order:
+:func:`tune_vehicle` starts from the tuning rule (:meth:`ControllerParams.recommended
+<mrpquad_ctrl.params.ControllerParams.recommended>` with the vehicle's drag feed-forward:
+what :meth:`~mrpquad_ctrl.params.ControllerParams.for_vehicle` gives without stored gains)
+and evaluates every candidate of a grid (:mod:`mrpquad_ctrl.tune_grids`) in this order:
 
-1. ``stable`` -- every pole of the actuator-aware sampled linearization at hover
-   (:func:`~.actuator.analyze_vehicle_hover` machinery: realistic plant with rotor lag and
-   mixer, ZOH at ``dt``) inside the unit circle;
-2. ``disk_gm`` -- smallest balanced disk gain margin over the four plant-input loops
-   (broken at the command ``T, tau``) at least :data:`MIN_DISK_GM_DB`;
-3. ``delay_margin`` -- smallest delay margin over those loops at least
-   :data:`MIN_DELAY_SAMPLES` samples;
-4. ``rotor_limits`` -- on the manoeuvre set (:data:`MANOEUVRES`: a 1 m horizontal hover step
-   and a 90 deg yaw step, ``simulate_sampled`` on the nonlinear realistic plant) every
-   per-rotor thrust command ``mixer @ (T, tau)`` stays inside ``[f_min, f_max]``;
-5. ``converged`` -- those runs end (10 s) within 5 cm and 5 deg of the reference.
+1. **Margins** -- the actuator-aware sampled linearization at hover (realistic plant with
+   rotor lag and mixer, ZOH at ``dt``; the loop ``mrpquad linearize --vehicle`` analyses):
+   every pole inside the unit circle, then the multi-loop disk margin at the plant input
+   (all four commands ``T, tau`` perturbed at once) at least :data:`INPUT_BAR`, the smallest
+   delay margin of the sixteen single loops (plant inputs and outputs) at least
+   :data:`MIN_DELAY_SAMPLES` (the linearization verdict's floor: a faster attitude loop buys
+   output margin with delay margin, and this keeps the trade honest), and the multi-loop
+   disk margin at the plant output (all twelve measured states at once). The search
+   computes these on a frequency grid of ``omega_points`` points (the chosen point is
+   re-checked on the linearization's own grid, below).
+2. **Flights** -- candidates that meet the input bar and the delay floor fly the scenario set
+   (:data:`~.tune_flights.SCENARIOS`: circles at 0.2 and 0.35 Hz, a hover step, a 3 m/s
+   wind) on the realistic plant; ``lee_se3`` flies the same cases on the same plant once.
+   A candidate *flies* when every run completes and the step ends within 5 cm.
+3. **Score** -- the mean over the scenarios of the error ratio mrpquad / lee_se3 (< 1: better
+   than the baseline on average; each scenario weighs the same whatever its size in metres).
 
-Among the candidates meeting all four, the one with the smallest RMS position error on the
-step wins. Simulations run only for candidates that pass 1-3.
+Among the candidates that meet the input bar and the delay floor and fly, the **Pareto front** is the set not
+dominated in (score, output disk gain margin) (:func:`~.pareto.pareto_front`). The **chosen
+point** is the lowest score among those that also meet :data:`OUTPUT_BAR` (what the paper's
+gains give on the paper's body with ideal actuators); it is then re-checked by
+:func:`~.actuator.analyze_vehicle_hover` (``mrpquad linearize --vehicle``'s analysis, its own
+frequency grid), and the next best is taken if the re-check disagrees. When no candidate meets
+the output bar, the front shows how close the grid gets, and the chosen point is the one with
+the largest output margin (``meets_constraints`` False).
 """
 
 from __future__ import annotations
@@ -30,34 +41,61 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..metrics import heading
+from ..errors import MRPQuadError
 from ..params import ControllerParams
-from ..simulate import initial_state, simulate_sampled
-from ..tune_grids import GRIDS, grid_size
+from ..tune_grids import AXES, GRIDS, grid_size
 from ..vehicles import Vehicle, load_vehicle
-from .actuator import SampledVerdict, vehicle_plant, verdict_of
-from .common import INPUT_CHANNELS, jsonable
-from .loops import discretize_loop_model, input_loop, loop_model
-from .margins import loop_margins
+from .actuator import analyze_vehicle_hover, vehicle_plant
+from .common import jsonable
+from .loops import discretize_loop_model, input_loop_mimo, loop_model, output_loop_mimo
+from .margins import all_loop_margins, multiloop_disk_margin
+from .pareto import pareto_front
 from .trim import hover_closed_loop, trim_hover
-from .verdict import DEFAULT_MIN_DELAY_SAMPLES, DEFAULT_MIN_DISK_GM_DB
+from .tune_flights import SCENARIOS, fly
+from .verdict import (
+    DEFAULT_MIN_DELAY_SAMPLES,
+    DEFAULT_MIN_DISK_GM_DB,
+    DEFAULT_MIN_DISK_PM_DEG,
+    MarginThresholds,
+)
 
-__all__ = ["CRITERIA", "GRIDS", "MANOEUVRES", "MIN_DELAY_SAMPLES", "MIN_DISK_GM_DB",
-           "Candidate", "TuneResult", "grid_size", "tune_vehicle"]
+__all__ = ["AXES", "GRIDS", "INPUT_BAR", "MIN_DELAY_SAMPLES", "OUTPUT_BAR", "Candidate", "TuneResult", "grid_size",
+           "rule_params", "tune_vehicle"]
 
-#: Smallest acceptable balanced disk gain margin of a plant-input loop (dB): the default floor
-#: of the linearization's margin verdict (:mod:`.verdict`), one source.
-MIN_DISK_GM_DB = DEFAULT_MIN_DISK_GM_DB
-#: Smallest acceptable delay margin of a plant-input loop (samples of dt), likewise.
+#: Multi-loop disk margin floor at the plant input, (dB, deg): the linearization verdict's
+#: defaults (:mod:`.verdict`), one source.
+INPUT_BAR = (DEFAULT_MIN_DISK_GM_DB, DEFAULT_MIN_DISK_PM_DEG)
+#: Multi-loop disk margin floor at the plant output, (dB, deg): the paper's gains on the
+#: paper's body with ideal actuators, sampled at 100 Hz (3.5 dB / 22 deg).
+OUTPUT_BAR = (3.5, 22.0)
+#: Smallest single-loop delay margin (samples of dt): the linearization verdict's default.
 MIN_DELAY_SAMPLES = DEFAULT_MIN_DELAY_SAMPLES
-#: Criteria in the order they are checked.
-CRITERIA = ("stable", "disk_gm", "delay_margin", "rotor_limits", "converged")
-#: Manoeuvres: name -> (initial offset from the hover point in m, initial yaw offset in rad,
-#: horizon in s).
-MANOEUVRES = {"step_1m": ((-1.0, 0.0, 0.0), 0.0, 10.0),
-              "yaw_90deg": ((0.0, 0.0, 0.0), -math.pi / 2.0, 10.0)}
-_TRACK_TOL_M = 0.05
-_YAW_TOL = math.radians(5.0)
+#: A candidate flies when the hover step ends within this distance (m).
+STEP_TOL_M = 0.05
+#: Points of the search's frequency grid (log-spaced to the Nyquist frequency).
+OMEGA_POINTS = 241
+
+
+def rule_params(vehicle: Vehicle) -> ControllerParams:
+    """The tuning rule's gains for a vehicle, stored gains ignored (the search's start).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+
+    Returns
+    -------
+    ControllerParams
+        :meth:`ControllerParams.recommended` with the vehicle's mass, inertia, rotor lag and
+        drag feed-forward.
+    """
+    return ControllerParams.recommended(vehicle.mass, vehicle.inertia, vehicle.tau_m,
+                                        **vehicle.drag_feedforward)
+
+
+def _meets(gm: float, pm: float, bar: tuple[float, float]) -> bool:
+    return bool(math.isfinite(pm) and gm >= bar[0] and pm >= bar[1])
 
 
 @dataclass
@@ -67,54 +105,89 @@ class Candidate:
     Attributes
     ----------
     name : str
-        Label (``"rule"`` for the tuning rule's own gains).
+        ``"rule"`` for the tuning rule's own gains, else ``"c001"``, ...
     multipliers : dict
-        Gain name -> factor applied to the rule's value.
-    params : ControllerParams
-        The gains.
-    verdict : SampledVerdict or None
-        Stability and margins of its sampled loop.
-    manoeuvres : dict
-        Step manoeuvre results.
+        Axis -> value (:data:`~mrpquad_ctrl.tune_grids.AXES`); empty for the rule.
+    params : ControllerParams or None
+        The gains (None when the grid point is not a valid parameter set).
+    input_disk : tuple
+        Multi-loop disk margin at the plant input, ``(gm_db, pm_deg)`` (nan: not computed).
+    output_disk : tuple
+        Same at the plant output.
+    max_abs_z : float
+        Largest sampled closed-loop pole magnitude.
+    delay_margin : tuple
+        Smallest single-loop delay margin ``(samples, channel)`` (nan: not computed).
+    flights : dict
+        Scenario -> :class:`~.tune_flights.Flight`.
+    ratios : dict
+        Scenario -> error ratio to lee_se3.
+    score : float
+        Mean of ``ratios`` (inf when not flown or failed).
     failed : list of str
-        The criteria it does not meet (empty: accepted).
-    rms_step_m : float
-        RMS position error of the step manoeuvres (m).
-    poles_z : ndarray or None
-        Sampled closed-loop poles.
-    margins : dict
-        Plant-input loop margins by channel.
+        Failed checks: ``invalid``, ``trim``, ``unstable``, ``input_margin``,
+        ``delay_margin``, ``flight``, ``output_margin``, ``recheck``.
+    note : str
+        Why it is invalid or could not be trimmed.
+    on_front : bool
+        On the Pareto front.
     """
 
     name: str
     multipliers: dict
-    params: ControllerParams
-    verdict: SampledVerdict | None = None
-    manoeuvres: dict = field(default_factory=dict)
+    params: ControllerParams | None
+    input_disk: tuple = (math.nan, math.nan)
+    output_disk: tuple = (math.nan, math.nan)
+    max_abs_z: float = math.nan
+    delay_margin: tuple = (math.nan, "")
+    flights: dict = field(default_factory=dict)
+    ratios: dict = field(default_factory=dict)
+    score: float = math.inf
     failed: list = field(default_factory=list)
-    rms_step_m: float = math.nan
-    poles_z: np.ndarray | None = None
-    margins: dict = field(default_factory=dict)
+    note: str = ""
+    on_front: bool = False
 
     @property
-    def ok(self) -> bool:
+    def eligible(self) -> bool:
+        """Meets the input bar and flies (may be on the front)."""
+        return not (set(self.failed) - {"output_margin", "recheck"})
+
+    @property
+    def feasible(self) -> bool:
+        """Meets every constraint (input and output bars, flies, re-check)."""
         return not self.failed
 
-    def to_dict(self) -> dict:
-        """The candidate as a JSON-friendly dictionary.
+    def gains(self) -> dict:
+        """The searched gains.
 
         Returns
         -------
         dict
+            ``k_p, k_v, k_q, k_b, k_omega, k_theta, k_i`` (empty when invalid).
         """
-        p = self.params
+        if self.params is None:
+            return {}
+        return {k: getattr(self.params, k) for k in ("k_p", "k_v", "k_q", "k_b", "k_omega",
+                                                     "k_theta", "k_i")}
+
+    def to_dict(self) -> dict:
+        """JSON form.
+
+        Returns
+        -------
+        dict
+            Name, multipliers, gains, margins, flights, ratios, score, failed, front flag.
+        """
         return jsonable({
-            "name": self.name, "multipliers": self.multipliers,
-            "gains": {k: getattr(p, k) for k in ("k_p", "k_v", "k_q", "k_omega", "k_b",
-                                                 "k_theta")},
-            "verdict": None if self.verdict is None else self.verdict.to_dict(),
-            "input_loops": self.margins, "manoeuvres": self.manoeuvres,
-            "failed": self.failed, "meets_all": self.ok, "rms_step_m": self.rms_step_m})
+            "name": self.name, "multipliers": self.multipliers, "gains": self.gains(),
+            "input_disk_gm_db": self.input_disk[0], "input_disk_pm_deg": self.input_disk[1],
+            "output_disk_gm_db": self.output_disk[0],
+            "output_disk_pm_deg": self.output_disk[1], "max_abs_z": self.max_abs_z,
+            "delay_margin_samples": self.delay_margin[0],
+            "delay_margin_channel": self.delay_margin[1],
+            "flights": {k: f.to_dict() for k, f in self.flights.items()},
+            "ratios": self.ratios, "score": self.score, "failed": self.failed,
+            "note": self.note, "on_front": self.on_front, "feasible": self.feasible})
 
 
 @dataclass
@@ -127,22 +200,32 @@ class TuneResult:
         The vehicle tuned.
     dt : float
         Sample period (s).
-    rule : ControllerParams
-        The tuning rule's gains (the search's start).
+    grid : str
+        The grid's name.
     candidates : list of Candidate
-        Every candidate tried.
-    best : Candidate or None
-        The best accepted candidate.
-    binding : str or None
-        The criterion that rejected most candidates when none was accepted.
+        Every candidate, the rule's first.
+    front : list of int
+        Indices (into ``candidates``) of the Pareto front, by increasing score.
+    chosen : Candidate or None
+        The chosen point (None when no candidate is eligible).
+    meets_constraints : bool
+        The chosen point meets every constraint.
+    baseline : dict
+        Scenario -> lee_se3's :class:`~.tune_flights.Flight`.
+    recheck : dict
+        Margins of the chosen point from the linearization (``mrpquad linearize``'s
+        analysis) and its margin verdict, and lee_se3's on the same plant.
     """
 
     vehicle: Vehicle
     dt: float
-    rule: ControllerParams
+    grid: str
     candidates: list
-    best: Candidate | None
-    binding: str | None
+    front: list
+    chosen: Candidate | None
+    meets_constraints: bool
+    baseline: dict
+    recheck: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The result as a JSON-friendly dictionary (the report's content).
@@ -150,97 +233,128 @@ class TuneResult:
         Returns
         -------
         dict
+            Vehicle, constraints, baseline, chosen point, front and every candidate.
         """
-        counts = {c: sum(1 for k in self.candidates if c in k.failed) for c in CRITERIA}
+        counts = {}
+        for c in self.candidates:
+            for f in c.failed:
+                counts[f] = counts.get(f, 0) + 1
         return jsonable({
             "vehicle": {"name": self.vehicle.name, "source": self.vehicle.source,
                         "tau_m": self.vehicle.tau_m},
-            "dt": self.dt,
-            "criteria": {"stable": "all sampled closed-loop poles |z| < 1 (actuator-aware "
-                                   "linearization at hover, ZOH)",
-                         "disk_gm": f"min balanced disk GM of the plant-input loops >= "
-                                    f"{MIN_DISK_GM_DB:g} dB",
-                         "delay_margin": f"min delay margin of the plant-input loops >= "
-                                         f"{MIN_DELAY_SAMPLES:g} samples",
-                         "rotor_limits": "per-rotor thrust commands inside [f_min, f_max] "
-                                         "on " + ", ".join(MANOEUVRES),
-                         "converged": f"the manoeuvres end within {_TRACK_TOL_M:g} m and "
-                                      f"{math.degrees(_YAW_TOL):g} deg",
-                         "ranking": "smallest RMS position error on step_1m"},
-            "rule_gains": self.candidates[0].to_dict()["gains"],
-            "chosen": None if self.best is None else self.best.to_dict(),
-            "meets_all": self.best is not None, "binding_criterion": self.binding,
-            "failed_counts": counts,
+            "dt": self.dt, "grid": {"name": self.grid, **GRIDS[self.grid]},
+            "n_candidates": len(self.candidates),
+            "constraints": {"input_multiloop_disk": {"gm_db": INPUT_BAR[0],
+                                                     "pm_deg": INPUT_BAR[1]},
+                            "output_multiloop_disk": {"gm_db": OUTPUT_BAR[0],
+                                                      "pm_deg": OUTPUT_BAR[1]},
+                            "single_loop_delay_margin_samples": MIN_DELAY_SAMPLES,
+                            "flies": f"every scenario completes, the hover step ends within "
+                                     f"{STEP_TOL_M:g} m"},
+            "scenarios": {k: d for k, (_, d) in SCENARIOS.items()},
+            "score": "mean over the scenarios of the error ratio mrpquad / lee_se3",
+            "baseline_lee_se3": {k: f.to_dict() for k, f in self.baseline.items()},
+            "chosen": None if self.chosen is None else self.chosen.to_dict(),
+            "meets_constraints": self.meets_constraints,
+            "front": [self.candidates[i].name for i in self.front],
+            "failed_counts": counts, "recheck": self.recheck,
             "candidates": [c.to_dict() for c in self.candidates]})
 
 
-def _grid(rule: ControllerParams, grid: str) -> list[tuple[str, dict, ControllerParams]]:
+def _candidates(rule: ControllerParams, grid: str) -> list[Candidate]:
+    """The rule, then every grid point (invalid parameter sets kept, marked)."""
     g = GRIDS[grid]
-    out = [("rule", {}, rule)]
-    for kp, kv, kq, kw, kth in itertools.product(g["k_p"], g["k_v"], g["k_q"], g["k_omega"],
-                                                 g["k_theta"]):
-        mult = {"k_p": kp, "k_v": kv, "k_q": kq, "k_omega": kw, "k_theta": kth}
-        prm = rule.replace(k_p=rule.k_p * kp, k_v=rule.k_v * kv, k_q=rule.k_q * kq,
-                           k_b=rule.k_b * kq, k_omega=rule.k_omega * kw, k_theta=kth)
-        out.append((f"c{len(out):02d}", mult, prm))
+    out = [Candidate("rule", {}, rule)]
+    for vals in itertools.product(*(g[a] for a in AXES)):
+        mult = dict(zip(AXES, vals))
+        k_p, k_v = rule.k_p * mult["k_p"], rule.k_v * mult["k_v"]
+        name = f"c{len(out):03d}"
+        try:
+            prm = rule.replace(k_p=k_p, k_v=k_v, k_q=rule.k_q * mult["k_q"],
+                               k_b=rule.k_b * mult["k_q"],
+                               k_omega=rule.k_omega * mult["k_omega"],
+                               k_theta=mult["k_theta"], k_i=mult["share"] * k_p * (k_p + k_v))
+        except MRPQuadError as exc:
+            c = Candidate(name, mult, None, failed=["invalid"], note=str(exc))
+        else:
+            c = Candidate(name, mult, prm)
+        out.append(c)
     return out
 
 
-def _margins(cand: Candidate, plant, dt: float) -> None:
-    """Criteria 1-3 on the candidate's actuator-aware sampled loop model."""
-    cl = hover_closed_loop(params=cand.params, plant=plant)
-    dmod = discretize_loop_model(loop_model(cl, trim_hover(cl)), dt)
-    z = dmod.closed_loop_poles()
-    cand.poles_z = z
-    ms = {}
-    if np.abs(z).max() < 1.0:
-        ms = {ch: loop_margins(input_loop(dmod, ch), ch, "input") for ch in INPUT_CHANNELS}
-    cand.verdict = verdict_of(z, ms, dt)
-    if not cand.verdict.stable:
-        cand.failed.append("stable")
+def _omega(dt: float, n: int) -> np.ndarray:
+    return np.append(np.logspace(-3, math.log10(0.999 * math.pi / dt), n), math.pi / dt)
+
+
+def _min_delay(margins: dict, dt: float) -> tuple[float, str]:
+    """Smallest single-loop delay margin (samples) and its channel, as the verdict counts it
+    (:func:`~.verdict.margin_verdict`); a loop without one (nan) counts as 0."""
+    def samples(m) -> float:
+        d = m.delay_margin_samples if m.delay_margin_samples is not None else \
+            m.delay_margin_s / dt
+        return 0.0 if math.isnan(d) or not m.closed_loop_stable else float(d)
+    return min((samples(m), ch) for ch, m in margins.items())
+
+
+def _margins(c: Candidate, plant, dt: float, omega: np.ndarray) -> None:
+    """Step 1 of the module docs on the candidate's sampled loop."""
+    try:
+        cl = hover_closed_loop(params=c.params, plant=plant)
+        dmod = discretize_loop_model(loop_model(cl, trim_hover(cl)), dt)
+    except MRPQuadError as exc:
+        c.failed.append("trim")
+        c.note = str(exc)
         return
-    cand.margins = {ch: {"disk_gm_db": m.disk.gm_db, "delay_margin_samples":
-                         m.delay_margin_s / dt} for ch, m in ms.items()}
-    if not cand.verdict.disk_gm_db >= MIN_DISK_GM_DB:
-        cand.failed.append("disk_gm")
-    if not cand.verdict.delay_margin_samples >= MIN_DELAY_SAMPLES:
-        cand.failed.append("delay_margin")
+    c.max_abs_z = float(np.abs(dmod.closed_loop_poles()).max())
+    if not c.max_abs_z < 1.0:
+        c.failed.append("unstable")
+        return
+    dm = multiloop_disk_margin(input_loop_mimo(dmod), omega)
+    c.input_disk = (dm.gm_db, dm.pm_deg)
+    if not _meets(dm.gm_db, dm.pm_deg, INPUT_BAR):
+        c.failed.append("input_margin")
+        return
+    loops = all_loop_margins(dmod, omega, outputs=True)
+    c.delay_margin = _min_delay(loops, dt)
+    if not c.delay_margin[0] >= MIN_DELAY_SAMPLES:
+        c.failed.append("delay_margin")
+        return
+    dm = multiloop_disk_margin(output_loop_mimo(dmod), omega)
+    c.output_disk = (dm.gm_db, dm.pm_deg)
 
 
-def _manoeuvres(cand: Candidate, plant, dt: float) -> None:
-    """Criteria 4, 5 and the ranking: the manoeuvre set on the nonlinear realistic plant."""
-    rp = plant.rotorcraft_params
-    inside = conv_all = True
-    for name, (dp, dyaw, t_final) in MANOEUVRES.items():
-        cl = hover_closed_loop(params=cand.params, plant=plant)
-        hover = np.asarray(cl.trajectory.position, dtype=float)
-        x13 = initial_state(p=hover + np.asarray(dp), yaw=dyaw)
-        x0 = np.concatenate([x13, np.full(4, rp.hover_omega)])
-        sim = simulate_sampled(cl, x0, t_final, dt=dt)
-        f = sim.law[:, :4] @ rp.mixer.T
-        tol = 1e-9 * rp.f_max
-        sat = float(np.mean(np.any((f < rp.f_min - tol) | (f > rp.f_max + tol), axis=1)))
-        err = np.linalg.norm(sim.x[:, 0:3] - sim.ref[:, 0:3], axis=1)
-        yaw_err = abs(math.remainder(float(heading(sim.x[-1:, 6:10])[0]), 2.0 * math.pi))
-        conv = bool(sim.completed and err[-1] < _TRACK_TOL_M and yaw_err < _YAW_TOL)
-        rms = float(np.sqrt(np.mean(err ** 2))) if sim.completed else math.inf
-        cand.manoeuvres[name] = {"saturated_fraction": sat, "f_cmd_min": float(f.min()),
-                                 "f_cmd_max": float(f.max()), "converged": conv,
-                                 "final_error_m": float(err[-1]), "rms_error_m": rms,
-                                 "final_yaw_error_deg": math.degrees(yaw_err)}
-        inside = inside and sat == 0.0
-        conv_all = conv_all and conv
-        if name == "step_1m":
-            cand.rms_step_m = rms
-    if not inside:
-        cand.failed.append("rotor_limits")
-    if not conv_all:
-        cand.failed.append("converged")
+def _flights(c: Candidate, v: Vehicle, dt: float, baseline: dict) -> None:
+    """Steps 2 and 3 of the module docs."""
+    for name in SCENARIOS:
+        c.flights[name] = fly(v, c.params, name, dt=dt)
+    ok = all(f.completed for f in c.flights.values()) and \
+        c.flights["hover_step"].final_error_m < STEP_TOL_M
+    if not ok:
+        c.failed.append("flight")
+        return
+    c.ratios = {k: f.error_m / baseline[k].error_m for k, f in c.flights.items()}
+    c.score = float(np.mean(list(c.ratios.values())))
+
+
+def _recheck(v: Vehicle, prm: ControllerParams | None, dt: float,
+             controller: str = "mrp_hybrid") -> dict:
+    """Multi-loop margins and verdict from the linearization (its own frequency grid)."""
+    res = analyze_vehicle_hover(v, params=prm, dt=dt, continuous=False, outputs=True,
+                                multiloop=True, check_jacobian=False, controller=controller,
+                                thresholds=MarginThresholds(min_output_disk_gm_db=OUTPUT_BAR[0],
+                                                            min_output_disk_pm_deg=OUTPUT_BAR[1]))
+    ml = res.sampled.multiloop
+    dm = _min_delay(res.sampled.margins, dt)
+    return {"input_disk_gm_db": ml["input"].gm_db, "input_disk_pm_deg": ml["input"].pm_deg,
+            "delay_margin_samples": dm[0], "delay_margin_channel": dm[1],
+            "output_disk_gm_db": ml["output"].gm_db, "output_disk_pm_deg": ml["output"].pm_deg,
+            "verdict": res.verdict.summary(), "verdict_warnings": res.verdict.warnings()}
 
 
 def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
-                 progress: Callable[[float], None] | None = None) -> TuneResult:
-    """Derive gains for a vehicle (module docs: rule, grid, criteria, ranking).
+                 progress: Callable[[float], None] | None = None,
+                 omega_points: int = OMEGA_POINTS, recheck_baseline: bool = True) -> TuneResult:
+    """Search a grid for gains that track best under the margin constraints (module docs).
 
     Parameters
     ----------
@@ -248,19 +362,24 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
         Preset name or TOML file (:func:`mrpquad_ctrl.vehicles.load_vehicle`).
     dt : float
         Controller sample period (s).
-    grid : {"small", "full"}
-        Search grid (:data:`GRIDS`; 5 or 73 candidates including the rule's).
+    grid : {"tiny", "coarse", "full"}
+        Search grid (:data:`~mrpquad_ctrl.tune_grids.GRIDS`; :func:`grid_size` candidates).
     progress : callable, optional
         Called with the number of candidates done.
+    omega_points : int
+        Points of the search's frequency grid for the multi-loop disk margins.
+    recheck_baseline : bool
+        Also linearize lee_se3 on the same plant for the report's side-by-side margins.
 
     Returns
     -------
     TuneResult
-        ``best`` the chosen candidate or None; ``binding`` the criterion that the most
-        candidates failed (None when one meets all).
+        Every candidate, the front, the chosen point and its re-check.
 
     Raises
     ------
+    ValueError
+        Unknown grid.
     ParameterError
         The vehicle cannot be loaded or has no rotor model.
     """
@@ -268,23 +387,42 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
         raise ValueError(f"grid must be one of {tuple(GRIDS)}, got {grid!r}")
     v = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     plant = vehicle_plant(v)
-    rule = ControllerParams.recommended(v.mass, v.inertia, v.tau_m)
-    cands = []
-    for k, (name, mult, prm) in enumerate(_grid(rule, grid)):
-        c = Candidate(name, mult, prm)
-        _margins(c, plant, dt)
-        if c.ok:
-            _manoeuvres(c, plant, dt)
-        cands.append(c)
+    rule = rule_params(v)
+    baseline = {k: fly(v, rule, k, controller="lee_se3", dt=dt) for k in SCENARIOS}
+    om = _omega(dt, omega_points)
+    cands = _candidates(rule, grid)
+    for k, c in enumerate(cands):
+        if c.params is not None:
+            _margins(c, plant, dt, om)
+            if not c.failed:
+                _flights(c, v, dt, baseline)
+            if not c.failed and not _meets(*c.output_disk, OUTPUT_BAR):
+                c.failed.append("output_margin")
         if progress is not None:
             progress(k + 1)
-    good = [c for c in cands if c.ok]
-    best = min(good, key=lambda c: c.rms_step_m) if good else None
-    binding = None
-    if best is None:
-        # the first criterion (in check order) failed by the candidates that got furthest
-        binding = max(CRITERIA, key=lambda cr: (sum(1 for c in cands if cr in c.failed
-                                                     and len(c.failed) == 1),
-                                                -CRITERIA.index(cr)))
-    return TuneResult(vehicle=v, dt=float(dt), rule=rule, candidates=cands, best=best,
-                      binding=binding)
+    elig = [i for i, c in enumerate(cands) if c.eligible]
+    front = [elig[j] for j in pareto_front([cands[i].score for i in elig],
+                                           [cands[i].output_disk[0] for i in elig])]
+    for i in front:
+        cands[i].on_front = True
+    chosen, recheck = None, {}
+    for c in sorted((cands[i] for i in elig if cands[i].feasible), key=lambda c: c.score):
+        recheck = _recheck(v, c.params, dt)
+        if _meets(recheck["input_disk_gm_db"], recheck["input_disk_pm_deg"], INPUT_BAR) and \
+                _meets(recheck["output_disk_gm_db"], recheck["output_disk_pm_deg"],
+                       OUTPUT_BAR) and recheck["delay_margin_samples"] >= MIN_DELAY_SAMPLES:
+            chosen = c
+            break
+        c.failed.append("recheck")
+    meets = chosen is not None
+    if chosen is None and elig:
+        chosen = max((cands[i] for i in elig), key=lambda c: c.output_disk[0])
+        recheck = _recheck(v, chosen.params, dt)
+    if recheck_baseline:
+        recheck = {"mrp_hybrid": recheck,
+                   "lee_se3": _recheck(v, rule, dt, controller="lee_se3")}
+    else:
+        recheck = {"mrp_hybrid": recheck}
+    return TuneResult(vehicle=v, dt=float(dt), grid=grid, candidates=cands, front=front,
+                      chosen=chosen, meets_constraints=meets, baseline=baseline,
+                      recheck=jsonable(recheck))

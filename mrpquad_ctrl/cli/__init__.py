@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                 parser.print_help(sys.stderr)
                 return 2
             command = f"mrpquad {args.command}"
+            args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded by `tune`
             try:
                 rc = int(args.func(args))
             except MRPQuadError as exc:

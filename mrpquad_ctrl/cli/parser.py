@@ -282,23 +282,36 @@ def _add_linearize(sub) -> None:
 
 def _add_tune(sub) -> None:
     p = sub.add_parser(
-        "tune", help="derive gains for a vehicle (tuning rule + bounded search)",
-        description="Start from the tuning rule's gains for the vehicle, search a grid of "
-                    "multipliers on k_p, k_v, the attitude stiffness (k_q with k_b) and "
-                    "k_omega, and of k_theta values, against margin (actuator-aware sampled "
-                    "linearization), rotor-limit and tracking criteria; write report.md, "
-                    "report.json and figures. Exit 0 if a candidate meets every criterion.")
+        "tune", help="margin-constrained gains for a vehicle (Pareto front of error vs margin)",
+        description="Start from the tuning rule's gains for the vehicle and evaluate every "
+                    "candidate of a grid (multipliers on k_p, k_v, the attitude stiffness k_q "
+                    "with k_b, k_omega; k_theta values; the integral share k_i / (k_p (k_p + "
+                    "k_v))): sampled multi-loop disk margins at the plant input (>= 6 dB, 35 "
+                    "deg required) and output (>= 3.5 dB, 22 deg) of the actuator-aware "
+                    "linearization, every single-loop delay margin >= 2 samples, and the "
+                    "tracking error relative to lee_se3 on circles at "
+                    "0.2 and 0.35 Hz, a hover step and a 3 m/s wind on the vehicle's "
+                    "realistic plant. Writes the Pareto front (front.csv, front.json, "
+                    "pareto.png), report.md and report.json. Exit 0 if a candidate meets "
+                    "every constraint, 1 if none does (the best-effort point is reported).")
     p.add_argument("--vehicle", required=True, metavar="NAME|FILE.toml",
                    help="vehicle preset name or TOML file")
     p.add_argument("--out", required=True, type=out_path, metavar="DIR", help="output folder")
     p.add_argument("--dt", type=float, default=0.01, metavar="S",
                    help="controller sample period in s (default: 0.01)")
-    p.add_argument("--grid", choices=("small", "full"), default="full",
+    p.add_argument("--grid", choices=tuple(GRIDS), default="full",
                    help="search grid (" + ", ".join(
                        f"{g}: {grid_size(g)} candidates" for g in GRIDS)
                    + ", the rule's own gains included; default: full)")
-    p.add_argument("--no-figures", action="store_true", help="write report.md/json only")
-    _add_overwrite(p)
+    p.add_argument("--write-vehicle", type=out_path, default=None, metavar="FILE.toml",
+                   help="write the vehicle file with the chosen gains as its [controller] "
+                        "table and a [tuning] record (this command, the fingerprint of the "
+                        "vehicle data); FILE may be the vehicle's own file (every other line "
+                        "kept, the old gains as comments); another existing file needs "
+                        "--overwrite")
+    p.add_argument("--no-figures", action="store_true", help="no pareto.png")
+    _add_overwrite(p, "an existing output folder (and an existing --write-vehicle file other "
+                      "than the vehicle's own)")
     p.set_defaults(func=_handler("tune"))
 
 

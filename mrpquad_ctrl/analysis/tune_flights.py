@@ -1,0 +1,174 @@
+"""The flight scenarios ``mrpquad tune`` scores gains on, and their error measure.
+
+Each scenario is flown by :func:`fly` on the vehicle's realistic plant
+(:func:`mrpquad_models.realistic_iosys`: first-order rotor lag and limits, mixer, RotorPy's
+rotor and parasitic drag, wind as an input) with the sampled controller at ``dt`` (ZOH,
+:func:`~mrpquad_ctrl.simulate_sampled`), the same set-up as ``benchmarks/bench_flight.py``
+and with the same error measures:
+
+* circles (1 m radius, level, constant yaw) and hover in a constant wind: the mean position
+  error over the last :data:`TAIL_S` seconds (the steady tracking error);
+* the hover step (start 0.5 m off in x and z): the RMS position error over the first
+  :data:`TAIL_S` seconds (its transient; both controllers end on the point).
+
+The same scenario is flown by ``lee_se3`` on the same plant so that every score is a ratio
+side by side (:mod:`.tune`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AssumptionWarning
+from ..params import ControllerParams
+from ..trajectory import Hover, PaperTrajectory
+from ..vehicles import Vehicle
+
+__all__ = ["SCENARIOS", "TAIL_S", "T_FINAL", "Flight", "fly", "scenario"]
+
+#: Seconds over which the error is measured (tail for tracking, head for the step).
+TAIL_S = 5.0
+#: Length of every scenario flight (s).
+T_FINAL = 20.0
+#: Scenario name -> (kind, description). ``kind`` is ``"tail"`` or ``"transient"``.
+SCENARIOS: dict[str, tuple[str, str]] = {
+    "circle_0.20Hz": ("tail", "circle r = 1 m at 0.2 Hz, z = 1 m, constant yaw"),
+    "circle_0.35Hz": ("tail", "circle r = 1 m at 0.35 Hz, z = 1 m, constant yaw"),
+    "hover_step": ("transient", "hover at (0, 0, 1) m from 0.5 m off in x and z"),
+    "wind_3mps": ("tail", "hover at (0, 0, 1) m in a constant 3 m/s wind along x"),
+}
+
+
+def scenario(name: str) -> tuple:
+    """The reference, start offset (m) and wind (m/s) of a scenario.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SCENARIOS`.
+
+    Returns
+    -------
+    tuple
+        ``(trajectory, offset (3,), wind (3,))``.
+
+    Raises
+    ------
+    ValueError
+        Unknown scenario (the message lists them).
+    """
+    zero = np.zeros(3)
+
+    def circle(f):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", AssumptionWarning)
+            return PaperTrajectory(radius=1.0, f=f, z0=1.0, z_amp=0.0, f_z=1.0, yaw_rate=0.0)
+
+    if name == "circle_0.20Hz":
+        return circle(0.20), zero, zero
+    if name == "circle_0.35Hz":
+        return circle(0.35), zero, zero
+    if name == "hover_step":
+        return Hover((0.0, 0.0, 1.0)), np.array([0.5, 0.0, -0.5]), zero
+    if name == "wind_3mps":
+        return Hover((0.0, 0.0, 1.0)), zero, np.array([3.0, 0.0, 0.0])
+    raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}")
+
+
+@dataclass(frozen=True)
+class Flight:
+    """Outcome of one scenario flight.
+
+    Attributes
+    ----------
+    error_m : float
+        The scenario's error measure (m; module docs); inf when the run did not complete.
+    max_error_m : float
+        Largest position error (m).
+    final_error_m : float
+        Position error at the end (m).
+    completed : bool
+        The simulation reached its final time with a finite state.
+    saturated_fraction : float
+        Share of samples with a rotor thrust command outside ``[f_min, f_max]``.
+    """
+
+    error_m: float
+    max_error_m: float
+    final_error_m: float
+    completed: bool
+    saturated_fraction: float
+
+    def to_dict(self) -> dict:
+        """JSON form.
+
+        Returns
+        -------
+        dict
+            The fields by name (inf becomes None).
+        """
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in self.__dict__.items()}
+
+
+def fly(vehicle: Vehicle, params: ControllerParams, name: str, *,
+        controller: str = "mrp_hybrid", dt: float = 0.01, t_final: float = T_FINAL) -> Flight:
+    """Fly one scenario on the vehicle's realistic plant.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (its rotor model builds the plant).
+    params : ControllerParams
+        The controller's gains and model; ``lee_se3`` reads only its m and J.
+    name : str
+        A key of :data:`SCENARIOS`.
+    controller : {"mrp_hybrid", "lee_se3"}
+        The sampled controller (:func:`mrpquad_ctrl.controllers.make_controller`).
+    dt : float
+        Sample period (s).
+    t_final : float
+        Flight length (s), more than :data:`TAIL_S`.
+
+    Returns
+    -------
+    Flight
+        The error measure of the scenario and what else the run showed.
+    """
+    from mrpquad_models.realistic import (
+        RotorcraftParams,
+        realistic_initial_state,
+        realistic_iosys,
+    )
+
+    from ..controllers import make_controller
+    from ..iosys import closed_loop_iosys
+    from ..simulate import initial_state, simulate_sampled
+
+    kind = SCENARIOS[name][0] if name in SCENARIOS else None
+    traj, offset, wind = scenario(name)
+    rp = RotorcraftParams.from_vehicle(vehicle)
+    r0 = traj.sample(0.0)
+    x13 = initial_state(p=tuple(r0[0:3] + offset), v=tuple(r0[3:6]))
+    cl = closed_loop_iosys(traj, params, plant=realistic_iosys(rp, wind=tuple(wind)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AssumptionWarning)
+        res = simulate_sampled(cl, realistic_initial_state(x13, rp), t_final, dt=dt,
+                               controller=make_controller(controller, params))
+    pd = np.array([traj.sample(float(t))[0:3] for t in res.t])
+    e = np.linalg.norm(res.x[:, 0:3] - pd, axis=1)
+    ok = bool(res.completed and np.all(np.isfinite(e)))
+    if not ok:
+        return Flight(math.inf, math.inf, math.inf, False, math.nan)
+    if kind == "transient":
+        err = float(np.sqrt(np.mean(e[res.t <= TAIL_S] ** 2)))
+    else:
+        err = float(e[res.t >= t_final - TAIL_S].mean())
+    f = res.law[:, :4] @ rp.mixer.T
+    tol = 1e-9 * rp.f_max
+    sat = float(np.mean(np.any((f < rp.f_min - tol) | (f > rp.f_max + tol), axis=1)))
+    return Flight(err, float(e.max()), float(e[-1]), True, sat)
