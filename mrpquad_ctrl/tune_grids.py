@@ -28,8 +28,8 @@ AXES = ("k_p", "k_v", "k_q", "k_omega", "k_theta", "share")
 #: Values per axis per grid. ``tiny`` is for tests; ``coarse`` a quick look (about a minute
 #: per vehicle); ``full`` the search behind the presets' stored gains.
 GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
-    "tiny": {"k_p": (1.0,), "k_v": (1.0,), "k_q": (2.0,), "k_omega": (4.0,),
-             "k_theta": (100.0,), "share": (0.05, 0.25)},
+    "tiny": {"k_p": (1.0,), "k_v": (1.0,), "k_q": (1.0,), "k_omega": (4.0,),
+             "k_theta": (200.0,), "share": (0.05, 0.25)},
     "coarse": {"k_p": (0.5, 1.0), "k_v": (1.0,), "k_q": (1.0, 2.0), "k_omega": (1.0, 2.0),
                "k_theta": (100.0, 200.0), "share": (0.05, 0.25)},
     "full": {"k_p": (0.5, 0.75, 1.0), "k_v": (1.0,), "k_q": (1.0, 1.5, 2.0),

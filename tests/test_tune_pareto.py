@@ -129,8 +129,9 @@ def test_written_vehicle_round_trips_with_the_chosen_gains(tuned):
     assert v.tuning["fingerprint"] == fingerprint(v)
     # nothing written by hand is lost: every line of the original is there, as it was or
     # (the old [controller] table) as a comment
+    # (the machine-written [tuning] record is replaced)
     lines = set(text.splitlines())
-    for ln in CF_TEXT.splitlines():
+    for ln in CF_TEXT.split("\n[tuning]")[0].splitlines():
         if ln.strip():
             assert ln in lines or "# " + ln in lines or "#" + ln in lines, ln
 

@@ -12,10 +12,16 @@ preset       run                    result
 paper        hover from 0.71 m off  2nd half RMS 8.6e-3, final 6.1e-4 (10 s)
 paper        179 deg roll, hover    final 7.7e-3 (10 s), no jump
 paper        paper trajectory       2nd half RMS 2.2e-4 (30 s)
-ardrone2     hover / 179 / paper    8.0e-3, final 5.3e-4 / 6.6e-3 / 2.7e-4
-crazyflie    hover / 179 / paper    3.5e-3, final 7.8e-5 / 1.6e-3 / 7.1e-4
-hummingbird  hover / 179 / paper    8.6e-3, final 6.0e-4 / 7.7e-3 / 2.2e-4
+ardrone2     hover / 179 / paper    7.5e-3, final 2.5e-3 / 3.7e-3 / 1.2e-4
+crazyflie    hover / 179 / paper    1.1e-2, final 3.6e-3 / 1.3e-2 / 2.3e-4
+hummingbird  hover / 179 / paper    7.1e-3, final 1.5e-3 / 2.0e-3 / 2.2e-5
 ===========  =====================  ==============================================
+
+(The realistic presets: their tuned gains, ``mrpquad tune``, with the drag feed-forward and
+the lag compensation off, ``for_ideal_plant``; the hover's final error is larger than the
+rule's was -- 2.5e-3 / 3.6e-3 / 1.5e-3 m against 5.3e-4 / 7.8e-5 / 6.0e-4 -- because the
+tuned integral share is smaller, 0.12 instead of 0.25: its slow mode traded for output
+margin.)
 
 The Crazyflie with the paper's gains (k_q = 1, k_omega = 0.01) diverges within a second at
 100 Hz (the state turns NaN); k_q and k_omega scaled by J_xx / 2.24e-3 converge.
@@ -28,6 +34,7 @@ import re
 import subprocess
 import sys
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -35,12 +42,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mrpquad_ctrl as mq
-from mrpquad_ctrl.errors import ParameterError, StateError
+from mrpquad_ctrl.errors import ParameterError, StaleGainsWarning, StateError
 from mrpquad_ctrl.params import ControllerParams
 from mrpquad_ctrl.scenarios import for_ideal_plant
 from mrpquad_ctrl.trajectory import Hover, PaperTrajectory
 from mrpquad_ctrl.tuning_rule import inertia_scale, position_gains
-from mrpquad_ctrl.vehicles import CONTROLLER_KEYS, list_vehicles, load_vehicle
+from mrpquad_ctrl.vehicles import CONTROLLER_KEYS, fingerprint, list_vehicles, load_vehicle
 from mrpquad_models import quadrotor_iosys
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -60,12 +67,13 @@ def test_presets_are_listed_and_shipped():
 @pytest.mark.parametrize("name", PRESETS)
 def test_every_value_has_a_source_or_is_an_assumption(name):
     """Each ``key = value`` line carries a comment (a source, or ASSUMPTION), except the
-    [controller] gains, whose table has a comment block saying how they were obtained."""
+    [controller] gains, whose table has a comment block saying how they were obtained, and
+    the [tuning] record (written by ``mrpquad tune``: its command is the source)."""
     table, uncommented = None, []
     for line in (DATA / f"{name}.toml").read_text().splitlines():
         if line.startswith("["):
             table = line.strip("[]")
-        elif re.match(r"^\w+\s*=", line) and table not in (None, "controller") \
+        elif re.match(r"^\w+\s*=", line) and table not in (None, "controller", "tuning") \
                 and "#" not in line:
             uncommented.append(line)
     assert not uncommented
@@ -90,34 +98,42 @@ def test_rotorpy_presets_match_rotorpys_files(name):
 
 
 @pytest.mark.parametrize("name", PRESETS)
-def test_controller_tables_are_the_tuning_rule(name):
-    """The realistic presets store no gains: for_vehicle gives the rule's for the file's mass,
-    inertia and tau_m (with the drag feed-forward of its rotor model); the paper body stores
-    the paper's gains (and no integral action)."""
+def test_controller_tables_are_tuned_for_the_files_own_data(name):
+    """The realistic presets store the gains `mrpquad tune` chose, with the command that
+    produced them and the fingerprint of the data they were tuned for (which matches: they
+    apply); for_vehicle gives them on the rule's base (mass, inertia, tau_c = tau_m, drag
+    feed-forward). The paper body stores the paper's gains by hand (no record, no integral)."""
     v = load_vehicle(name)
     assert set(v.controller) <= set(CONTROLLER_KEYS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StaleGainsWarning)
+        p = mq.ControllerParams.for_vehicle(name)
     rule = ControllerParams.recommended(v.mass, v.inertia, v.tau_m, **v.drag_feedforward,
                                         **v.controller)
-    p = mq.ControllerParams.for_vehicle(name)
     assert p.m == v.mass
     np.testing.assert_array_equal(p.J, v.inertia_matrix)
     assert p == rule
     if name == "paper":
-        assert p == mq.ControllerParams() and not p.has_integral
+        assert p == mq.ControllerParams() and not p.has_integral and v.tuning == {}
     else:
-        assert v.controller == {} and p.has_integral
+        assert v.tuning["fingerprint"] == fingerprint(v)
+        assert v.tuning["command"].startswith(f"mrpquad tune --vehicle {name} ")
+        assert set(v.controller) == set(CONTROLLER_KEYS) and p.has_integral
+        assert p.tau_c == v.tau_m
 
 
 def test_a_preset_copy_with_another_rotor_lag_gets_gains_that_fit_it(tmp_path):
-    """The Hummingbird file with the Crazyflie's 72 ms motor lag: k_p, k_v follow the lag
-    (rule 2), where stored gains would have kept k_p = 6 (which fails there)."""
+    """The Hummingbird file with the Crazyflie's 72 ms motor lag: its stored (tuned) gains no
+    longer match the data, so they are not used; k_p, k_v follow the lag (rule 2) with a
+    warning. (Last round's bug: stored gains kept k_p = 6, which fails there.)"""
     src = (Path(mq.__file__).parent / "vehicle_data" / "hummingbird.toml").read_text()
     slow = tmp_path / "slow_hummingbird.toml"
     slow.write_text(src.replace("tau_m = 0.005 ", "tau_m = 0.072 "))
     assert load_vehicle(str(slow)).tau_m == 0.072
-    p = mq.ControllerParams.for_vehicle(str(slow))
-    assert (p.k_p, p.k_v) == pytest.approx((2.0, 1.0))
-    assert mq.ControllerParams.for_vehicle("hummingbird").k_p == 6.0
+    with pytest.warns(StaleGainsWarning, match=r"tau_m 0\.005 -> 0\.072"):
+        p = mq.ControllerParams.for_vehicle(str(slow))
+    assert (p.k_p, p.k_v, p.tau_c) == pytest.approx((2.0, 1.0, 0.072))
+    assert mq.ControllerParams.for_vehicle("hummingbird").k_p != p.k_p
 
 
 def test_paper_preset_is_the_papers_parameters():
@@ -210,8 +226,8 @@ def test_crazyflie_needs_the_attitude_weight():
         diverged = True
     assert diverged
     s = CF_J[0, 0] / 2.24e-3
-    for prm in (paper.replace(k_q=s, k_omega=0.01 * s), mq.ControllerParams.for_vehicle(
-            "crazyflie")):
+    for prm in (paper.replace(k_q=s, k_omega=0.01 * s), for_ideal_plant(
+            mq.ControllerParams.for_vehicle("crazyflie"))):
         res = _hover_run(prm, CF_M, CF_J)
         pe = np.linalg.norm(res.diag("p_err"), axis=1)
         assert res.termination == "t_final" and pe[0] > 0.3 and pe[-1] < 0.02
@@ -230,7 +246,7 @@ def test_presets_converge_on_the_ideal_plant(name):
     plant = quadrotor_iosys(m=v.mass, J=v.inertia_matrix)
     flipped = Rotation.from_euler("x", 179, degrees=True).as_quat(scalar_first=True)
     runs = [(Hover(position=(0.0, 0.0, 1.0)), mq.initial_state(p=(0.5, -0.3, 0.6), yaw=0.5),
-             10.0, 0.03, 2e-3),
+             10.0, 0.03, 1e-2),
             (Hover(position=(0.0, 0.0, 1.0)), mq.initial_state(p=(0, 0, 1), q=flipped), 10.0,
              0.35, 0.025),
             (PaperTrajectory(), mq.initial_state(p=(2.0, 0.0, 0.5)), 30.0, 3e-3, 3e-3)]

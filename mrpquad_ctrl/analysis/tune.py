@@ -149,12 +149,12 @@ class Candidate:
 
     @property
     def eligible(self) -> bool:
-        """Meets the input bar and flies (may be on the front)."""
+        """Meets the input bar and the delay floor and flies (may be on the front)."""
         return not (set(self.failed) - {"output_margin", "recheck"})
 
     @property
     def feasible(self) -> bool:
-        """Meets every constraint (input and output bars, flies, re-check)."""
+        """Meets every constraint (input and output bars, delay floor, flies, re-check)."""
         return not self.failed
 
     def gains(self) -> dict:

@@ -138,7 +138,7 @@ def pareto_figure(res: TuneResult, path: Path) -> None:
     ax = fig.subplots()
     el = [c for c in res.candidates if c.eligible]
     ax.plot([c.output_disk[0] for c in el], [c.score for c in el], "o", color="0.7", ms=4,
-            label="meets the input bar, flies")
+            label="input bar and delay floor met, flies")
     fr = [res.candidates[i] for i in res.front]
     ax.plot([c.output_disk[0] for c in fr], [c.score for c in fr], "o-", color="C0", ms=5,
             label="Pareto front")
