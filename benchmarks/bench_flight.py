@@ -105,7 +105,9 @@ def fly_rotorpy(vehicle: str, name: str, traj, offset, wind, t_final: float) -> 
                     "x_ddddot": r[12:15], "yaw": psi, "yaw_dot": r[21], "yaw_ddot": r[24]}
 
     out = []
-    for ctrl in (Controller(qp), SE3Control(qp)):
+    # the preset's recommended (stored, tuned) gains, as on the project's plant; the
+    # adapter's own default would be the tuning rule on qp
+    for ctrl in (Controller(qp, ControllerParams.for_vehicle(vehicle)), SE3Control(qp)):
         hw = np.sqrt(qp["mass"] * 9.81 / (4 * qp["k_eta"]))
         r0 = traj.sample(0.0)
         state = {"x": r0[0:3] + offset, "v": r0[3:6].copy(), "q": np.array([0, 0, 0, 1.0]),

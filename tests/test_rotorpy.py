@@ -112,9 +112,12 @@ def test_default_gains_follow_the_tuning_rule():
         assert c.params == ControllerParams.recommended(qp["mass"], J, qp["tau_m"],
                                                         **drag_feedforward_of(qp))
         assert c.params.drag_lin[0] > 0.0 and c.params.tau_c == qp["tau_m"]
-        # RotorPy's parameter files and the shipped presets agree
-        np.testing.assert_allclose(c.params.as_array(),
-                                   ControllerParams.for_vehicle(name).as_array(), rtol=1e-12)
+        # RotorPy's parameter files and the shipped presets agree: the rule on the preset's
+        # data is the adapter's default (the preset itself stores tuned gains, `mrpquad
+        # tune`; pass ControllerParams.for_vehicle(name) to fly those)
+        v = load_vehicle(name)
+        np.testing.assert_allclose(c.params.as_array(), ControllerParams.recommended(
+            v.mass, v.inertia, v.tau_m, **v.drag_feedforward).as_array(), rtol=1e-12)
 
 
 def test_commands_are_the_laws_through_the_allocation():
