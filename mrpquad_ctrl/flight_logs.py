@@ -542,10 +542,10 @@ def realistic_flight_log(vehicle: str | Path = "crazyflie", *,
     if noise and seed is None:
         seed = 0
     plant = realistic_iosys(prm, noise=noise, seed=seed if noise else None, wind=wind)
-    # a logging flight: the size and lag rules' gains without D11-D13, so that a log does
-    # not change when the recommended gains do (the fit does not depend on the controller)
-    gains = ControllerParams.for_vehicle(v, k_i=0.0, tau_c=0.0, drag_lin=(0.0, 0.0, 0.0),
-                                         drag_quad=(0.0, 0.0, 0.0))
+    # a logging flight: the size and lag rules' gains without D11-D13 (never a file's stored
+    # gains), so that a log does not change when the recommended gains do (the fit does not
+    # depend on the controller)
+    gains = ControllerParams.recommended(v.mass, v.inertia, v.tau_m, k_i=0.0, tau_c=0.0)
     cl = closed_loop_iosys(traj, gains, plant=plant)
     r0 = traj.sample(0.0)
     x0 = np.concatenate([initial_state(p=r0[0:3], v=r0[3:6], q=r0[15:19]),

@@ -11,6 +11,7 @@ import pytest
 from mrpquad_ctrl.cli import main
 from mrpquad_ctrl.metrics import METRIC_KEYS
 from mrpquad_ctrl.scenarios import PlantChoice, vehicle_gains
+from mrpquad_ctrl.vehicles import load_vehicle
 from mrpquad_models.realistic import RotorcraftParams, mix, mixer_saturated
 
 ROTOR_KEYS = ("rotor_saturation_share", "rotor_saturation_share_after_2s", "max_rotor_speed",
@@ -69,7 +70,8 @@ def test_cli_realistic_run_writes_the_plant_block_and_rotor_usage(tmp_path, caps
     assert 0.0 < m["max_rotor_speed"] <= m["rotor_speed_max"]
     assert m["rotor_speed_max"] == pytest.approx(RotorcraftParams.from_vehicle(
         "ardrone2").omega_max)
-    assert rep["scenario"]["params"]["k_p"] == 4.8  # the preset's recommended gains
+    # the preset's recommended gains: the ones its file stores (tuned, `mrpquad tune`)
+    assert rep["scenario"]["params"]["k_p"] == load_vehicle("ardrone2").controller["k_p"]
     assert (out / "fig4_rotors.png").stat().st_size > 10_000
     assert "skipped" in cap.out and "rotor_saturation_share" in cap.out
 

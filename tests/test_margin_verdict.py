@@ -33,13 +33,18 @@ from mrpquad_ctrl.cli import main
 from mrpquad_ctrl.cli.parser import LINEARIZE_CONTROLLERS, MARGIN_DEFAULTS
 from mrpquad_ctrl.errors import ParameterError
 from mrpquad_ctrl.params import ControllerParams
+from mrpquad_ctrl.vehicles import load_vehicle
 
 #: Sampled loop only, with the output loops and multi-loop margins the verdict needs.
 SAMPLED = {"continuous": False, "check_jacobian": False}
 
 
-#: The Crazyflie gains whose margins are thin (0.44 dB at the input).
-THIN = ControllerParams.for_vehicle("crazyflie", k_i=0.0, tau_c=0.0)
+#: The Crazyflie gains whose margins are thin (0.44 dB at the input): the tuning rule's for
+#: its data without integral action and lag compensation (the preset's recommended gains
+#: before D11 and D13; the preset now stores tuned ones).
+_CF = load_vehicle("crazyflie")
+THIN = ControllerParams.recommended(_CF.mass, _CF.inertia, _CF.tau_m, **_CF.drag_feedforward,
+                                    k_i=0.0, tau_c=0.0)
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,11 @@ and evaluates every candidate of a grid (:mod:`mrpquad_ctrl.tune_grids`) in this
 2. **Flights** -- candidates that meet the input bar and the delay floor fly the scenario set
    (:data:`~.tune_flights.SCENARIOS`: circles at 0.2 and 0.35 Hz, a hover step, a 3 m/s
    wind) on the realistic plant; ``lee_se3`` flies the same cases on the same plant once.
-   A candidate *flies* when every run completes and the step ends within 5 cm.
+   A candidate *flies* when every run completes, the step ends within 5 cm, and from the
+   scenario library's hover start (1.6 m and 90 deg of yaw off,
+   :func:`~.tune_flights.fly_big_start`) the rotor commands clip on at most
+   :data:`MAX_BIG_START_SATURATION` of the first 3 s (a stiff attitude loop buys margin and
+   asks for torque the rotors cannot give in a large transient).
 3. **Score** -- the mean over the scenarios of the error ratio mrpquad / lee_se3 (< 1: better
    than the baseline on average; each scenario weighs the same whatever its size in metres).
 
@@ -51,7 +55,7 @@ from .loops import discretize_loop_model, input_loop_mimo, loop_model, output_lo
 from .margins import all_loop_margins, multiloop_disk_margin
 from .pareto import pareto_front
 from .trim import hover_closed_loop, trim_hover
-from .tune_flights import SCENARIOS, fly
+from .tune_flights import SCENARIOS, fly, fly_big_start
 from .verdict import (
     DEFAULT_MIN_DELAY_SAMPLES,
     DEFAULT_MIN_DISK_GM_DB,
@@ -72,6 +76,8 @@ OUTPUT_BAR = (3.5, 22.0)
 MIN_DELAY_SAMPLES = DEFAULT_MIN_DELAY_SAMPLES
 #: A candidate flies when the hover step ends within this distance (m).
 STEP_TOL_M = 0.05
+#: ... and when its rotor commands clip on at most this share of the big start's samples.
+MAX_BIG_START_SATURATION = 0.1
 #: Points of the search's frequency grid (log-spaced to the Nyquist frequency).
 OMEGA_POINTS = 241
 
@@ -126,7 +132,7 @@ class Candidate:
         Mean of ``ratios`` (inf when not flown or failed).
     failed : list of str
         Failed checks: ``invalid``, ``trim``, ``unstable``, ``input_margin``,
-        ``delay_margin``, ``flight``, ``output_margin``, ``recheck``.
+        ``delay_margin``, ``flight``, ``rotor_limits``, ``output_margin``, ``recheck``.
     note : str
         Why it is invalid or could not be trimmed.
     on_front : bool
@@ -250,7 +256,9 @@ class TuneResult:
                                                       "pm_deg": OUTPUT_BAR[1]},
                             "single_loop_delay_margin_samples": MIN_DELAY_SAMPLES,
                             "flies": f"every scenario completes, the hover step ends within "
-                                     f"{STEP_TOL_M:g} m"},
+                                     f"{STEP_TOL_M:g} m, and from 1.6 m and 90 deg of yaw "
+                                     f"off the rotors clip on at most "
+                                     f"{100 * MAX_BIG_START_SATURATION:g} % of 3 s"},
             "scenarios": {k: d for k, (_, d) in SCENARIOS.items()},
             "score": "mean over the scenarios of the error ratio mrpquad / lee_se3",
             "baseline_lee_se3": {k: f.to_dict() for k, f in self.baseline.items()},
@@ -333,6 +341,11 @@ def _flights(c: Candidate, v: Vehicle, dt: float, baseline: dict) -> None:
         c.failed.append("flight")
         return
     c.ratios = {k: f.error_m / baseline[k].error_m for k, f in c.flights.items()}
+    c.flights["big_start"] = bs = fly_big_start(v, c.params, dt=dt)
+    if not (bs.completed and bs.saturated_fraction <= MAX_BIG_START_SATURATION):
+        c.failed.append("rotor_limits")
+        c.ratios = {}
+        return
     c.score = float(np.mean(list(c.ratios.values())))
 
 

@@ -28,12 +28,15 @@ from ..params import ControllerParams
 from ..trajectory import Hover, PaperTrajectory
 from ..vehicles import Vehicle
 
-__all__ = ["SCENARIOS", "TAIL_S", "T_FINAL", "Flight", "fly", "scenario"]
+__all__ = ["BIG_START_T_FINAL", "SCENARIOS", "TAIL_S", "T_FINAL", "Flight", "fly",
+           "fly_big_start", "scenario"]
 
 #: Seconds over which the error is measured (tail for tracking, head for the step).
 TAIL_S = 5.0
 #: Length of every scenario flight (s).
 T_FINAL = 20.0
+#: Length of the large-transient hover (s), judged by its share of clipped rotor commands.
+BIG_START_T_FINAL = 3.0
 #: Scenario name -> (kind, description). ``kind`` is ``"tail"`` or ``"transient"``.
 SCENARIOS: dict[str, tuple[str, str]] = {
     "circle_0.20Hz": ("tail", "circle r = 1 m at 0.2 Hz, z = 1 m, constant yaw"),
@@ -115,6 +118,35 @@ class Flight:
                 for k, v in self.__dict__.items()}
 
 
+def fly_big_start(vehicle: Vehicle, params: ControllerParams, *, dt: float = 0.01,
+                  t_final: float = BIG_START_T_FINAL) -> Flight:
+    """Hover at (0, 0, 1) m from the scenario library's ``hover`` start: at rest at
+    (1, -1, 0.5) m, level, yaw 90 deg off (what ``mrpquad simulate --scenario hover`` flies).
+
+    What matters is ``saturated_fraction``: a stiff attitude loop buys margin and asks the
+    rotors for torque they cannot give in a large transient (``mrpquad simulate`` calls a
+    run with more than half of its samples clipped a failure).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    params : ControllerParams
+        The controller's gains and model.
+    dt : float
+        Sample period (s).
+    t_final : float
+        Flight length (s).
+
+    Returns
+    -------
+    Flight
+        ``error_m`` is the mean position error over the run.
+    """
+    return _fly(vehicle, params, Hover((0.0, 0.0, 1.0)), np.array([1.0, -1.0, -0.5]),
+                np.zeros(3), "mrp_hybrid", dt, t_final, "mean", yaw=0.5 * math.pi)
+
+
 def fly(vehicle: Vehicle, params: ControllerParams, name: str, *,
         controller: str = "mrp_hybrid", dt: float = 0.01, t_final: float = T_FINAL) -> Flight:
     """Fly one scenario on the vehicle's realistic plant.
@@ -139,6 +171,13 @@ def fly(vehicle: Vehicle, params: ControllerParams, name: str, *,
     Flight
         The error measure of the scenario and what else the run showed.
     """
+    traj, offset, wind = scenario(name)
+    return _fly(vehicle, params, traj, offset, wind, controller, dt, t_final,
+                SCENARIOS[name][0])
+
+
+def _fly(vehicle, params, traj, offset, wind, controller, dt, t_final, kind,
+         yaw=0.0) -> Flight:
     from mrpquad_models.realistic import (
         RotorcraftParams,
         realistic_initial_state,
@@ -149,11 +188,9 @@ def fly(vehicle: Vehicle, params: ControllerParams, name: str, *,
     from ..iosys import closed_loop_iosys
     from ..simulate import initial_state, simulate_sampled
 
-    kind = SCENARIOS[name][0] if name in SCENARIOS else None
-    traj, offset, wind = scenario(name)
     rp = RotorcraftParams.from_vehicle(vehicle)
     r0 = traj.sample(0.0)
-    x13 = initial_state(p=tuple(r0[0:3] + offset), v=tuple(r0[3:6]))
+    x13 = initial_state(p=tuple(r0[0:3] + offset), v=tuple(r0[3:6]), yaw=yaw)
     cl = closed_loop_iosys(traj, params, plant=realistic_iosys(rp, wind=tuple(wind)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", AssumptionWarning)
@@ -166,6 +203,8 @@ def fly(vehicle: Vehicle, params: ControllerParams, name: str, *,
         return Flight(math.inf, math.inf, math.inf, False, math.nan)
     if kind == "transient":
         err = float(np.sqrt(np.mean(e[res.t <= TAIL_S] ** 2)))
+    elif kind == "mean":
+        err = float(e.mean())
     else:
         err = float(e[res.t >= t_final - TAIL_S].mean())
     f = res.law[:, :4] @ rp.mixer.T

@@ -87,9 +87,14 @@ def _markdown(d: dict, command: str, figures: list[str]) -> str:
         md += [f"{head}: {ch['name']}** -- " + ", ".join(
             f"{k} = {x:.4g}" for k, x in ch["gains"].items()) + f"; score {ch['score']:.3f}.",
             "", "| scenario | mrpquad (m) | lee_se3 (m) | ratio |", "|---|---|---|---|"]
-        for s, f in ch["flights"].items():
-            md.append(f"| {s} | {_fmt(f['error_m'], '.4f')} | "
+        for s in base:
+            f = ch["flights"].get(s) or {}
+            md.append(f"| {s} | {_fmt(f.get('error_m'), '.4f')} | "
                       f"{_fmt(base[s]['error_m'], '.4f')} | {_fmt(ch['ratios'].get(s), '.3f')} |")
+        bs = ch["flights"].get("big_start")
+        if bs:
+            md += ["", (f"Rotor commands clipped on {_fmt(bs['saturated_fraction'], '.1%')} of "
+                       "the first 3 s from the library's hover start (1.6 m and 90 deg off).")]
         md += ["", ("Margins from the linearization (`mrpquad linearize --vehicle`'s "
                     "analysis, its own frequency grid):"), "",
                ("| controller | input multi-loop (dB / deg) | output multi-loop (dB / deg) | "
