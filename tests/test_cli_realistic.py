@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
+import mrpquad_ctrl as mq
 from mrpquad_ctrl.cli import main
 from mrpquad_ctrl.metrics import METRIC_KEYS
 from mrpquad_ctrl.scenarios import PlantChoice, vehicle_gains
-from mrpquad_ctrl.vehicles import load_vehicle
 from mrpquad_models.realistic import RotorcraftParams, mix, mixer_saturated
 
 ROTOR_KEYS = ("rotor_saturation_share", "rotor_saturation_share_after_2s", "max_rotor_speed",
@@ -70,8 +70,8 @@ def test_cli_realistic_run_writes_the_plant_block_and_rotor_usage(tmp_path, caps
     assert 0.0 < m["max_rotor_speed"] <= m["rotor_speed_max"]
     assert m["rotor_speed_max"] == pytest.approx(RotorcraftParams.from_vehicle(
         "ardrone2").omega_max)
-    # the preset's recommended gains: the ones its file stores (tuned, `mrpquad tune`)
-    assert rep["scenario"]["params"]["k_p"] == load_vehicle("ardrone2").controller["k_p"]
+    # the preset's recommended gains
+    assert rep["scenario"]["params"]["k_p"] == mq.ControllerParams.for_vehicle("ardrone2").k_p
     assert (out / "fig4_rotors.png").stat().st_size > 10_000
     assert "skipped" in cap.out and "rotor_saturation_share" in cap.out
 

@@ -8,11 +8,8 @@ three and the rotor commands stay inside the limits once the first transient (2 
 the paper's gains on the Crazyflie (attitude stiffness k_q / (4 J) = 17 500 s^-2 against a
 72 ms rotor lag) saturate the rotors on almost every sample and lose the vehicle.
 
-Measured 2026-12-12, the "vehicle" rows again 2026-12-22 with the presets' tuned gains
-(``mrpquad tune``: integral action, drag feed-forward, lag compensation, a stiffer attitude
-loop on the AR.Drone 2 and the Hummingbird, whose rotors now clip on 5-6 % of the samples
-of the 90 deg yaw step's first 2 s, against 3 % before) (``python
-tests/test_presets_realistic.py`` prints it): RMS = RMS of
+Measured 2026-12-12, the Crazyflie's "vehicle" rows again 2026-12-22 with its tuned gains
+(``mrpquad tune``) (``python tests/test_presets_realistic.py`` prints it): RMS = RMS of
 |p~| over the run and over its second half [5, 10] s, final = |p~| at 10 s, sat = share of
 the samples with a clipped rotor command over the run / after 2 s, w_max = highest rotor
 speed / its limit.
@@ -20,15 +17,15 @@ speed / its limit.
 ===========  =======  ==========  ==========  ===========  =========  =============  =====
 preset       gains    case        RMS (m)     RMS 5-10 s   final (m)  sat all / 2 s  w_max
 ===========  =======  ==========  ==========  ===========  =========  =============  =====
-ardrone2     vehicle  step        0.161       0.011        0.0017     0.052 / 0      1.000
-ardrone2     vehicle  circle      0.053       0.015        0.0016     0.001 / 0      0.863
-ardrone2     vehicle  upsidedown  0.897       0.173        0.070      0.024 / 0      1.000
+ardrone2     vehicle  step        0.170       0.010        0.0010     0.030 / 0      0.999
+ardrone2     vehicle  circle      0.177       0.153        0.160      0 / 0          0.846
+ardrone2     vehicle  upsidedown  1.52        0.584        0.069      0.015 / 0      0.998
 crazyflie    vehicle  step        0.158       0.0032       0.00074    0.001 / 0      0.788
 crazyflie    vehicle  circle      0.073       0.020        0.0054     0 / 0          0.753
 crazyflie    vehicle  upsidedown  1.27        0.211        0.068      0.002 / 0      0.836
-hummingbird  vehicle  step        0.158       0.0074       0.00046    0.059 / 0      0.467
-hummingbird  vehicle  circle      0.041       0.0086       0.0022     0 / 0          0.402
-hummingbird  vehicle  upsidedown  0.418       0.071        0.014      0.012 / 0      0.491
+hummingbird  vehicle  step        0.169       0.010        0.0010     0.026 / 0      0.462
+hummingbird  vehicle  circle      0.174       0.147        0.154      0 / 0          0.367
+hummingbird  vehicle  upsidedown  1.02        0.231        0.023      0.009 / 0      0.486
 ardrone2     paper    step        0.170       0.010        0.0010     0.032 / 0      0.999
 ardrone2     paper    circle      0.153       0.131        0.135      0 / 0          0.847
 ardrone2     paper    upsidedown  1.58        0.725        0.107      0.015 / 0      0.998
@@ -41,8 +38,8 @@ hummingbird  paper    upsidedown  2.13        1.14         0.185      0.007 / 0 
 ===========  =======  ==========  ==========  ===========  =========  =============  =====
 
 No run switches the MRP set except the Crazyflie with the paper's gains (34-38 jumps in 10 s).
-With the paper's gains the circle's 0.13-0.17 m is a steady lag behind the moving reference
-(no integral action, no drag feed-forward, no lag compensation), not a divergence. The
+The circle's 0.11-0.16 m is a steady lag behind the moving reference (the law has no integral
+action; rotor lag and drag act on a 0.63 m/s, 0.8 m/s^2 reference), not a divergence. The
 upside-down start falls about a metre while it turns over, hence its large RMS; it is back
 within 7 cm at 10 s. Tolerances below are 1.5-3x the recommended gains' values.
 """
@@ -104,7 +101,7 @@ def test_recommended_gains_fly_every_preset(vehicle, case):
     assert r["tail_rms"] < tail_bound and r["final"] < final_bound, (r["tail_rms"], r["final"])
     # the rotor commands are inside the limits once the first transient is over
     assert r["rotor_saturation_share_after_2s"] == 0.0
-    assert r["rotor_saturation_share"] < 0.1  # all within the first 2 s (above)
+    assert r["rotor_saturation_share"] < 0.05
     assert r["max_rotor_speed"] <= r["rotor_speed_max"] * (1 + 1e-9)
     # attitude settled at the end: calm body rates (rad/s) and a small MRP error
     assert np.abs(res.x[-1, 10:13]).max() < 0.5

@@ -12,16 +12,15 @@ preset       run                    result
 paper        hover from 0.71 m off  2nd half RMS 8.6e-3, final 6.1e-4 (10 s)
 paper        179 deg roll, hover    final 7.7e-3 (10 s), no jump
 paper        paper trajectory       2nd half RMS 2.2e-4 (30 s)
-ardrone2     hover / 179 / paper    7.5e-3, final 2.5e-3 / 3.7e-3 / 1.2e-4
+ardrone2     hover / 179 / paper    8.0e-3, final 5.3e-4 / 6.6e-3 / 2.7e-4
 crazyflie    hover / 179 / paper    1.1e-2, final 3.6e-3 / 1.3e-2 / 2.3e-4
-hummingbird  hover / 179 / paper    7.1e-3, final 1.5e-3 / 2.0e-3 / 2.2e-5
+hummingbird  hover / 179 / paper    8.6e-3, final 6.0e-4 / 7.7e-3 / 2.2e-4
 ===========  =====================  ==============================================
 
-(The realistic presets: their tuned gains, ``mrpquad tune``, with the drag feed-forward and
-the lag compensation off, ``for_ideal_plant``; the hover's final error is larger than the
-rule's was -- 2.5e-3 / 3.6e-3 / 1.5e-3 m against 5.3e-4 / 7.8e-5 / 6.0e-4 -- because the
-tuned integral share is smaller, 0.12 instead of 0.25: its slow mode traded for output
-margin.)
+(The realistic presets with the drag feed-forward and the lag compensation off,
+``for_ideal_plant``; the Crazyflie's tuned gains, ``mrpquad tune``, end the hover 3.6e-3 m
+off against the rule's 7.8e-5: its integral share is 0.12 instead of 0.25, the slow mode
+traded for output margin.)
 
 The Crazyflie with the paper's gains (k_q = 1, k_omega = 0.01) diverges within a second at
 100 Hz (the state turns NaN); k_q and k_omega scaled by J_xx / 2.24e-3 converge.
@@ -115,25 +114,28 @@ def test_controller_tables_are_tuned_for_the_files_own_data(name):
     assert p == rule
     if name == "paper":
         assert p == mq.ControllerParams() and not p.has_integral and v.tuning == {}
-    else:
+    elif v.tuning:  # tuned (the Crazyflie): the record fits the file's own data
         assert v.tuning["fingerprint"] == fingerprint(v)
         assert v.tuning["command"].startswith(f"mrpquad tune --vehicle {name} ")
         assert set(v.controller) == set(CONTROLLER_KEYS) and p.has_integral
         assert p.tau_c == v.tau_m
+    else:  # no stored gains: the rule's
+        assert v.controller == {} and p.has_integral and p.tau_c == v.tau_m
+    assert load_vehicle("crazyflie").tuning  # the tuned preset
 
 
 def test_a_preset_copy_with_another_rotor_lag_gets_gains_that_fit_it(tmp_path):
-    """The Hummingbird file with the Crazyflie's 72 ms motor lag: its stored (tuned) gains no
-    longer match the data, so they are not used; k_p, k_v follow the lag (rule 2) with a
-    warning. (Last round's bug: stored gains kept k_p = 6, which fails there.)"""
-    src = (Path(mq.__file__).parent / "vehicle_data" / "hummingbird.toml").read_text()
-    slow = tmp_path / "slow_hummingbird.toml"
-    slow.write_text(src.replace("tau_m = 0.005 ", "tau_m = 0.072 "))
-    assert load_vehicle(str(slow)).tau_m == 0.072
-    with pytest.warns(StaleGainsWarning, match=r"tau_m 0\.005 -> 0\.072"):
+    """The Crazyflie file with a slower motor (0.1 s instead of 72 ms): its stored (tuned)
+    gains no longer match the data, so they are not used; k_p, k_v follow the lag (rule 2)
+    with a warning. (Last round's bug: stored gains were kept, which failed there.)"""
+    src = (Path(mq.__file__).parent / "vehicle_data" / "crazyflie.toml").read_text()
+    slow = tmp_path / "slow_crazyflie.toml"
+    slow.write_text(src.replace("tau_m = 0.072 ", "tau_m = 0.1   ", 1))
+    assert load_vehicle(str(slow)).tau_m == 0.1
+    with pytest.warns(StaleGainsWarning, match=r"tau_m 0\.072 -> 0\.1"):
         p = mq.ControllerParams.for_vehicle(str(slow))
-    assert (p.k_p, p.k_v, p.tau_c) == pytest.approx((2.0, 1.0, 0.072))
-    assert mq.ControllerParams.for_vehicle("hummingbird").k_p != p.k_p
+    assert (p.k_p, p.k_v, p.tau_c) == pytest.approx((1.44, 0.72, 0.1))
+    assert mq.ControllerParams.for_vehicle("crazyflie").k_theta != p.k_theta
 
 
 def test_paper_preset_is_the_papers_parameters():
