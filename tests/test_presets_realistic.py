@@ -8,7 +8,8 @@ three and the rotor commands stay inside the limits once the first transient (2 
 the paper's gains on the Crazyflie (attitude stiffness k_q / (4 J) = 17 500 s^-2 against a
 72 ms rotor lag) saturate the rotors on almost every sample and lose the vehicle.
 
-Measured 2026-12-12 (``python tests/test_presets_realistic.py`` prints it): RMS = RMS of
+Measured 2026-12-12, the Crazyflie's "vehicle" rows again 2026-12-22 with its tuned gains
+(``mrpquad tune``) (``python tests/test_presets_realistic.py`` prints it): RMS = RMS of
 |p~| over the run and over its second half [5, 10] s, final = |p~| at 10 s, sat = share of
 the samples with a clipped rotor command over the run / after 2 s, w_max = highest rotor
 speed / its limit.
@@ -19,9 +20,9 @@ preset       gains    case        RMS (m)     RMS 5-10 s   final (m)  sat all / 
 ardrone2     vehicle  step        0.170       0.010        0.0010     0.030 / 0      0.999
 ardrone2     vehicle  circle      0.177       0.153        0.160      0 / 0          0.846
 ardrone2     vehicle  upsidedown  1.52        0.584        0.069      0.015 / 0      0.998
-crazyflie    vehicle  step        0.171       0.0062       0.00036    0 / 0          0.799
-crazyflie    vehicle  circle      0.152       0.111        0.116      0 / 0          0.761
-crazyflie    vehicle  upsidedown  1.03        0.116        0.0051     0.012 / 0      0.916
+crazyflie    vehicle  step        0.158       0.0032       0.00074    0.001 / 0      0.788
+crazyflie    vehicle  circle      0.073       0.020        0.0054     0 / 0          0.753
+crazyflie    vehicle  upsidedown  1.27        0.211        0.068      0.002 / 0      0.836
 hummingbird  vehicle  step        0.169       0.010        0.0010     0.026 / 0      0.462
 hummingbird  vehicle  circle      0.174       0.147        0.154      0 / 0          0.367
 hummingbird  vehicle  upsidedown  1.02        0.231        0.023      0.009 / 0      0.486
