@@ -121,21 +121,32 @@ def test_controller_tables_are_tuned_for_the_files_own_data(name):
         assert p.tau_c == v.tau_m
     else:  # no stored gains: the rule's
         assert v.controller == {} and p.has_integral and p.tau_c == v.tau_m
-    assert load_vehicle("crazyflie").tuning  # the tuned preset
 
 
 def test_a_preset_copy_with_another_rotor_lag_gets_gains_that_fit_it(tmp_path):
-    """The Crazyflie file with a slower motor (0.1 s instead of 72 ms): its stored (tuned)
-    gains no longer match the data, so they are not used; k_p, k_v follow the lag (rule 2)
-    with a warning. (Last round's bug: stored gains were kept, which failed there.)"""
-    src = (Path(mq.__file__).parent / "vehicle_data" / "crazyflie.toml").read_text()
+    """The Crazyflie file with tuned gains stored (as `mrpquad tune --write-vehicle` writes
+    them) and then a slower motor (0.1 s instead of 72 ms): the stored gains no longer match
+    the data, so they are not used; k_p, k_v follow the lag (rule 2) with a warning. (Last
+    round's bug: stored gains were kept, which failed there.)"""
+    from mrpquad_ctrl.vehicle_file import tuning_record, with_tuned_gains
+
+    path = Path(mq.__file__).parent / "vehicle_data" / "crazyflie.toml"
+    base = mq.ControllerParams.for_vehicle("crazyflie")
+    gains = {k: getattr(base, k) for k in CONTROLLER_KEYS}
+    gains["k_theta"] = 200.0  # what the tuner chose for this vehicle (margins met)
+    record = tuning_record(load_vehicle("crazyflie"),
+                           "mrpquad tune --vehicle crazyflie --out tune_crazyflie")
+    src = with_tuned_gains(path.read_text(), gains, record, str(path))
+    tuned = tmp_path / "tuned_crazyflie.toml"
+    tuned.write_text(src)
+    assert mq.ControllerParams.for_vehicle(str(tuned)).k_theta == 200.0
     slow = tmp_path / "slow_crazyflie.toml"
     slow.write_text(src.replace("tau_m = 0.072 ", "tau_m = 0.1   ", 1))
     assert load_vehicle(str(slow)).tau_m == 0.1
     with pytest.warns(StaleGainsWarning, match=r"tau_m 0\.072 -> 0\.1"):
         p = mq.ControllerParams.for_vehicle(str(slow))
     assert (p.k_p, p.k_v, p.tau_c) == pytest.approx((1.44, 0.72, 0.1))
-    assert mq.ControllerParams.for_vehicle("crazyflie").k_theta != p.k_theta
+    assert p.k_theta == mq.ControllerParams.for_vehicle("crazyflie").k_theta == 100.0
 
 
 def test_paper_preset_is_the_papers_parameters():
