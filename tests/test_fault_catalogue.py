@@ -770,3 +770,14 @@ def test_campaign_options_without_effect_are_refused(tmp_path, capsys, monkeypat
     rc = main(["-q", *argv])
     _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err), *needles)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", ["lee_se3,,", ",mrp_hybrid", "mrp_hybrid,,lee_se3"])
+def test_controllers_with_a_stray_comma_are_refused(tmp_path, capsys, value):
+    """``--controllers lee_se3,,`` used to drop the empty names silently."""
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["compare", "--scenario", "hover", "--controllers", value, "--out",
+               str(tmp_path / "o")])
+    assert rc == 2 and "an empty name" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -55,7 +55,11 @@ def controller_names(text: str) -> list[str]:
     """
     from ..campaigns.batch import CONTROLLERS
 
-    names = [c.strip() for c in text.split(",") if c.strip()]
+    names = [c.strip() for c in text.split(",")]
+    if "" in names and any(names):
+        raise CLIError(f"--controllers: an empty name in {text!r} (a stray comma?); valid: "
+                       f"{', '.join(CONTROLLERS)}")
+    names = [c for c in names if c]
     bad = [c for c in names if c not in CONTROLLERS]
     if not names or bad:
         raise CLIError(f"--controllers: unknown {', '.join(bad) or '(none given)'}; valid: "
