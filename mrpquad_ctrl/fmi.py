@@ -30,6 +30,7 @@ __all__ = [
     "GAIN_NAMES",
     "INERTIA_ENTRIES",
     "INT_FMU_NAMES",
+    "LATE_GAIN_NAMES",
     "MODEL_NAME",
     "N_FMI_REF",
     "N_FMI_STATE",
@@ -193,6 +194,9 @@ GAIN_NAMES = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", 
 #: that the earlier value references stay: scalar gains, then 3-vectors ``name0..name2``.
 EXTRA_GAIN_NAMES = ("k_i", "M_i", "k_iw", "M_iw", "tau_c")
 VECTOR_NAMES = ("drag_lin", "drag_quad")
+#: The position-loop time scale (D14) and the saturation scales (D15, D16), appended after the vectors so that every earlier value
+#: reference stays.
+LATE_GAIN_NAMES = ("c_v", "xy_scale", "z_up_scale")
 INERTIA_ENTRIES = (("Jxx", (0, 0)), ("Jyy", (1, 1)), ("Jzz", (2, 2)), ("Jxy", (0, 1)),
                    ("Jxz", (0, 2)), ("Jyz", (1, 2)))
 
@@ -222,6 +226,7 @@ def parameter_values(params: ControllerParams, mrp_set_start: int = 0
     out.update({n: getattr(params, n) for n in EXTRA_GAIN_NAMES})
     for n in VECTOR_NAMES:
         out.update({f"{n}{k}": float(c) for k, c in enumerate(getattr(params, n))})
+    out.update({n: getattr(params, n) for n in LATE_GAIN_NAMES})
     return out
 
 
@@ -247,7 +252,7 @@ def params_from_values(values) -> ControllerParams:
     J = [[0.0] * 3 for _ in range(3)]
     for n, (i, j) in INERTIA_ENTRIES:
         J[i][j] = J[j][i] = values[n]
-    extra = {n: values[n] for n in EXTRA_GAIN_NAMES if n in values}
+    extra = {n: values[n] for n in (*EXTRA_GAIN_NAMES, *LATE_GAIN_NAMES) if n in values}
     for n in VECTOR_NAMES:
         if f"{n}0" in values:
             extra[n] = tuple(values[f"{n}{k}"] for k in range(3))
@@ -319,6 +324,9 @@ def _interface() -> list[Var]:
         for k in range(3):
             v.append(Var(f"{name}{k}", "Real", "parameter", "tunable",
                          float(getattr(d, name)[k]), unit, f"{what}; body {_XYZ[k]}"))
+    for name in LATE_GAIN_NAMES:
+        unit, what = PARAM_INFO[name]
+        v.append(Var(name, "Real", "parameter", "tunable", getattr(d, name), unit, what))
     for i, var in enumerate(v):
         var.vr = i
     return v

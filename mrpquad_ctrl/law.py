@@ -15,7 +15,8 @@ Consistent frames (docs/theory/departures.md): the attitude error is the body-fr
 E = R_d^T R (D2), whose MRP is ``theta_err`` with R(theta_err) = E (D1); (33) is taken as
 ``varsigma = M(theta, |u_p| e3)^T R_d^T dV1/dv~`` with
 ``M(theta, u) = (-8 [theta]x [u]x - 4 (1 - |theta|^2) [u]x) / (1 + |theta|^2)^2`` (fact 3);
-the upper limit of the integral in (20) is ``k_p (p~ + v~)`` (fact 4); omega_d is the exact
+the upper limit of the integral in (20) is ``k_p (p~ + v~)`` (fact 4), ``k_p (p~ + c_v v~)``
+with the position-loop time scale ``c_v`` (D14; ``c_v = 1`` is the paper); omega_d is the exact
 angular velocity of R_d including its e3 part (fact 5; the paper's choice is an option); the
 last term of (30) is ``3 u_p (u_p' du_p)^2 / |u_p|^5`` (fact 6).
 
@@ -171,6 +172,14 @@ def _sat(s, M):
     t = np.tanh(s / M)
     d1 = 1.0 - t * t
     return M * t, d1, -2.0 * t * d1 / M
+
+
+@njit(cache=True, error_model="numpy")
+def _raise_level(s, M, up):
+    """Level of a vertical saturation (D16): ``up M`` where ``s < 0`` (the side where sigma
+    raises the thrust), ``M`` where ``s >= 0`` (the side Assumption 1 bounds). Exactly ``M``
+    when ``up = 1``."""
+    return M + (up - 1.0) * M * (0.5 - 0.5 * np.copysign(1.0, s))
 
 
 @njit(cache=True, error_model="numpy")
@@ -366,7 +375,7 @@ def law_kernel(x, r, z, h, P, out):
         time derivative is the output block ``dz``. Zeros when ``k_i = k_iw = 0``.
     h : float
         MRP set: +1 original, -1 shadow, 0 shortest (memoryless).
-    P : (21,) float array
+    P : (N_PARAM,) float array
         :meth:`ControllerParams.as_array` (layout :data:`~mrpquad_ctrl.params.PARAM_LAYOUT`).
     out : (N_LAW_OUT,) float array
         Written in the layout :data:`LAW_BLOCKS`.
@@ -381,7 +390,7 @@ def law_kernel(x, r, z, h, P, out):
     M_p, M_v, m, g = P[5], P[6], P[8], P[9]
     yaw_paper, k_q = P[19], P[20]
     k_i, M_i, k_iw, M_iw = P[21], P[22], P[23], P[24]
-    tc = P[31]
+    tc, c_v, xys, zup = P[31], P[32], P[33], P[34]
     k_bq = k_b / k_q  # weight of varsigma in (32) with the attitude weight k_q
 
     # D13: with tau_c > 0 the state and the reference are predicted tau_c ahead (with
@@ -406,18 +415,24 @@ def law_kernel(x, r, z, h, P, out):
     # (12) position and velocity errors; their closed-loop derivatives from (6a)/(13).
     p_err = sub(p, pd)
     v_err = sub(v, vd)
-    s_p = scale(k_p, add(p_err, v_err))  # argument of sigma_p in (16)
+    # argument of sigma_p in (16), with the position-loop time scale c_v (D14; 1 = the paper)
+    s_p = scale(k_p, add(p_err, scale(c_v, v_err)))
     s_v = scale(k_v, v_err)  # argument of sigma_v in (16)
-    sp0, dsp0, ddsp0 = _sat(s_p[0], M_p)
-    sp1, dsp1, ddsp1 = _sat(s_p[1], M_p)
-    sp2, dsp2, ddsp2 = _sat(s_p[2], M_p)
-    sv0, dsv0, ddsv0 = _sat(s_v[0], M_v)
-    sv1, dsv1, ddsv1 = _sat(s_v[1], M_v)
-    sv2, dsv2, ddsv2 = _sat(s_v[2], M_v)
+    # saturation levels: xy_scale M_p, xy_scale M_v horizontally (D15); M_p, M_v vertically
+    # where sigma lowers the thrust (Assumption 1), z_up_scale times them where it raises it
+    # (s < 0, D16)
+    M_ph, M_vh = xys * M_p, xys * M_v
+    M_pz, M_vz = _raise_level(s_p[2], M_p, zup), _raise_level(s_v[2], M_v, zup)
+    sp0, dsp0, ddsp0 = _sat(s_p[0], M_ph)
+    sp1, dsp1, ddsp1 = _sat(s_p[1], M_ph)
+    sp2, dsp2, ddsp2 = _sat(s_p[2], M_pz)
+    sv0, dsv0, ddsv0 = _sat(s_v[0], M_vh)
+    sv1, dsv1, ddsv1 = _sat(s_v[1], M_vh)
+    sv2, dsv2, ddsv2 = _sat(s_v[2], M_vz)
     sat_p = (sp0, sp1, sp2)
     sat_v = (sv0, sv1, sv2)
-    # dV1/dv~ = k_p (v~ + sigma_p) (fact 4): the force estimator's input (D11).
-    gv = scale(k_p, add(v_err, sat_p))
+    # dV1/dv~ = k_p (v~ + c_v sigma_p) (fact 4, D14): the force estimator's input (D11).
+    gv = scale(k_p, add(v_err, scale(c_v, sat_p)))
 
     # D11/D12: the drag feed-forward and the bounded disturbance estimate enter as an added
     # reference acceleration ad = p_d'' + f - d_hat (and jd, sd its exact derivatives below);
@@ -434,11 +449,11 @@ def law_kernel(x, r, z, h, P, out):
     # disturbance d_hat in the controller's model).
     Re3 = qrot(q, _E3)
     a_err = (nu * Re3[0] - ad[0], nu * Re3[1] - ad[1], nu * Re3[2] - g - ad[2])
-    ds_p = scale(k_p, add(v_err, a_err))
+    ds_p = scale(k_p, add(v_err, scale(c_v, a_err)))
     ds_v = scale(k_v, a_err)
     # d/dt dV1/dv~ along the model, and the estimator's xi', d_hat', d_hat'' (exact).
-    dgv = (k_p * (a_err[0] + dsp0 * ds_p[0]), k_p * (a_err[1] + dsp1 * ds_p[1]),
-           k_p * (a_err[2] + dsp2 * ds_p[2]))
+    dgv = (k_p * (a_err[0] + c_v * (dsp0 * ds_p[0])), k_p * (a_err[1] + c_v * (dsp1 * ds_p[1])),
+           k_p * (a_err[2] + c_v * (dsp2 * ds_p[2])))
     gam = k_i / (k_p * k_p)
     ddh0, dddh0, dxi0 = _estimate(z[0], M_i, gam, gv[0], dgv[0])
     ddh1, dddh1, dxi1 = _estimate(z[1], M_i, gam, gv[1], dgv[1])
@@ -456,7 +471,7 @@ def law_kernel(x, r, z, h, P, out):
     j_err = (dnu * Re3[0] + nu * dRe3[0] - jd[0],
              dnu * Re3[1] + nu * dRe3[1] - jd[1],
              dnu * Re3[2] + nu * dRe3[2] - jd[2])
-    dds_p = scale(k_p, add(a_err, j_err))
+    dds_p = scale(k_p, add(a_err, scale(c_v, j_err)))
     dds_v = scale(k_v, j_err)
     ddu_p = (-ddsp0 * ds_p[0] ** 2 - dsp0 * dds_p[0] - ddsv0 * ds_v[0] ** 2 - dsv0 * dds_v[0]
              + sd[0],
@@ -527,7 +542,7 @@ def law_kernel(x, r, z, h, P, out):
     w_e = sub(w, Et_wd)  # body rate of E
     dth = mrp_rate(th, w_e)  # (31)
 
-    # (33) varsigma = M(theta, u)^T R_d^T dV1/dv~, u = |u_p| e3, dV1/dv~ = k_p (v~ + sigma_p):
+    # (33) varsigma = M(theta, u)^T R_d^T dV1/dv~, u = |u_p| e3, dV1/dv~ = k_p (v~ + c_v sigma_p):
     # M^T y = (-8 u x (theta x y) + 4 (1 - |theta|^2) u x y) / (1 + |theta|^2)^2.
     y = qrot(qd_c, gv)
     u = (0.0, 0.0, nu)
@@ -568,11 +583,16 @@ def law_kernel(x, r, z, h, P, out):
     lk5 = _leak(z[5], M_iw)[0]
     T = m * nu
 
-    # (20) V1 with upper limit k_p (p~ + v~) (fact 4); (22) W; (36) V2 and the bound of (37),
-    # both with the attitude weight k_q.
+    # (20) V1 with upper limit k_p (p~ + c_v v~) (fact 4, D14); (22) W (D14: c_v weighs its
+    # sigma_p terms); (36) V2 and the bound of (37), both with the attitude weight k_q.
+    # (M_ph / M_p)^2 and (M_pz / M_p)^2: 1 exactly with xy_scale = z_up_scale = 1, so that the
+    # expression is then the paper's bit for bit
+    x2 = xys * xys
+    z2 = (M_pz / M_p) * (M_pz / M_p)
     V1 = 0.5 * k_p * dot(v_err, v_err) + M_p * M_p * (
-        _logcosh(s_p[0] / M_p) + _logcosh(s_p[1] / M_p) + _logcosh(s_p[2] / M_p))
-    W = k_p * (dot(sat_p, sat_p) + dot(sat_p, sat_v) + dot(sat_v, sat_v) / k_v)
+        x2 * _logcosh(s_p[0] / M_ph) + x2 * _logcosh(s_p[1] / M_ph)
+        + z2 * _logcosh(s_p[2] / M_pz))
+    W = k_p * (c_v * (dot(sat_p, sat_p) + dot(sat_p, sat_v)) + dot(sat_v, sat_v) / k_v)
     Jwe = _jmul(P, w_err)
     V2 = k_b * V1 + 2.0 * k_q * np.log(1.0 + t2) + 0.5 * dot(w_err, Jwe)
     V2dot_bound = -k_b * W - k_q * k_th * t2 - k_w * dot(w_err, w_err)

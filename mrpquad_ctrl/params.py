@@ -26,7 +26,7 @@ JUMP_RULES = ("paper", "v2_decrease")
 #: parameter descriptions are generated from this table).
 PARAM_INFO: dict[str, tuple[str, str]] = {
     "k_p": ("1", "position gain of eq (16), > 0 (the paper's p~ + v~ mixes m and m/s)"),
-    "k_v": ("1", "velocity gain of eq (16), 0 < k_v < 4"),
+    "k_v": ("1", "velocity gain of eq (16), 0 < c_v k_v < 4"),
     "k_omega": ("N.m.s/rad", "angular-rate error gain of eq (34), > 0"),
     "k_theta": ("1/s", "MRP error gain of the virtual control, eq (32), > 0"),
     "k_b": ("1", "backstepping weight of V1 in V2, eq (36), > 0"),
@@ -46,6 +46,15 @@ PARAM_INFO: dict[str, tuple[str, str]] = {
     "tau_c": ("s", ("rotor-lag compensation: the rotors' first-order time constant assumed, "
                     ">= 0 (0 = off): the law is evaluated at the state and reference "
                     "predicted tau_c ahead (D13)")),
+    "c_v": ("s", ("position-loop time scale: weight of v~ in sigma_p's argument "
+                  "k_p (p~ + c_v v~), > 0 with c_v k_v < 4 (1 = the paper; D14)")),
+    "xy_scale": ("1", ("horizontal saturation scale: sigma_p, sigma_v saturate at xy_scale "
+                       "M_p, xy_scale M_v in x and y (M_p, M_v in z), > 0 (1 = the paper; "
+                       "Assumption 1 constrains only z, D15)")),
+    "z_up_scale": ("1", ("vertical saturation scale on the thrust-raising side: sigma_p, "
+                         "sigma_v saturate at z_up_scale M_p, z_up_scale M_v where they raise "
+                         "the thrust (M_p, M_v where they lower it), > 0 (1 = the paper; "
+                         "D16)")),
 }
 
 #: Unit and meaning of the 3-vector fields (body axes x, y, z).
@@ -61,7 +70,7 @@ VECTOR_PARAM_INFO: dict[str, tuple[str, str]] = {
 #: The scalar fields that must be finite and > 0 (checked here and, from this list, by the
 #: native FMU's generated interface table).
 POSITIVE_FIELDS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", "m", "g",
-                   "k_q", "M_i", "M_iw")
+                   "k_q", "M_i", "M_iw", "c_v", "xy_scale", "z_up_scale")
 #: The scalar fields that must be finite and >= 0 (0 switches the term off).
 NONNEGATIVE_FIELDS = ("k_i", "k_iw", "tau_c")
 #: The 3-vector fields (finite, >= 0 in each body axis).
@@ -79,7 +88,8 @@ class ControllerParams:
     Parameters
     ----------
     k_p, k_v : float
-        Position and velocity gains of the saturated law (16); ``k_p > 0``, ``0 < k_v < 4``.
+        Position and velocity gains of the saturated law (16); ``k_p > 0``,
+        ``0 < c_v k_v < 4`` (the paper's ``0 < k_v < 4`` with ``c_v = 1``).
     k_omega : float
         Angular-rate error gain of the torque law (34), > 0.
     k_theta : float
@@ -131,6 +141,27 @@ class ControllerParams:
         state and reference predicted ``tau_c`` ahead along the controller's model, with
         the actuator's wrench taken from an internal first-order model of the rotors
         (four more controller states, D13): the commands lead the lag by ``tau_c``.
+    c_v : float
+        Position-loop time scale (s), > 0; 1 (default) is the paper's law. The argument of
+        ``sigma_p`` in (16) becomes ``k_p (p~ + c_v v~)``; ``V1`` (20) keeps its form, its
+        decrease becomes ``W = k_p (c_v |sigma_p|^2 + c_v sigma_p' sigma_v + |sigma_v|^2 /
+        k_v)``, positive definite for ``c_v k_v < 4``, and the small-signal position loop
+        is ``s^2 + (c_v k_p + k_v) s + k_p`` per axis (docs/theory/departures.md, D14):
+        ``c_v < 1`` lets ``k_p`` grow without over-damping the loop.
+    xy_scale : float
+        Horizontal saturation scale, > 0; 1 (default) is the paper's law. ``sigma_p`` and
+        ``sigma_v`` saturate at ``xy_scale M_p`` and ``xy_scale M_v`` in the inertial x and y
+        axes and at ``M_p``, ``M_v`` in z. The thrust stays positive under the same
+        Assumption 1 (only the z levels bound ``u_p``'s vertical part from below), so a
+        vehicle with thrust to spare can brake and return horizontally faster; the thrust
+        bound becomes ``m sqrt(2 (a + xy_scale S)^2 + (g + a + S)^2)`` with ``S = M_p + M_v
+        (+ M_i)`` and ``a = sup |p_d''|`` (docs/theory/departures.md, D15).
+    z_up_scale : float
+        Vertical saturation scale on the thrust-raising side, > 0; 1 (default) is the
+        paper's law. In z, ``sigma_p`` and ``sigma_v`` saturate at ``z_up_scale M_p`` and
+        ``z_up_scale M_v`` where they raise the thrust (below or falling towards the
+        reference) and at ``M_p``, ``M_v`` where they lower it, the side Assumption 1 bounds.
+        A falling vehicle brakes with up to ``z_up_scale (M_p + M_v)`` (D16).
     """
 
     k_p: float = 6.0
@@ -154,6 +185,9 @@ class ControllerParams:
     drag_lin: tuple = (0.0, 0.0, 0.0)
     drag_quad: tuple = (0.0, 0.0, 0.0)
     tau_c: float = 0.0
+    c_v: float = 1.0
+    xy_scale: float = 1.0
+    z_up_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in NONNEGATIVE_FIELDS:
@@ -180,10 +214,15 @@ class ControllerParams:
             if not math.isfinite(val) or val <= 0.0:
                 raise ParameterError(f"{name} must be finite and > 0, got {val!r}")
             object.__setattr__(self, name, float(val))
-        if not self.k_v < 4.0:
+        if not self.c_v * self.k_v < 4.0:
+            if self.c_v == 1.0:
+                raise ParameterError(
+                    f"k_v must satisfy 0 < k_v < 4 (W in eq 22 is positive definite only "
+                    f"then), got {self.k_v}")
             raise ParameterError(
-                f"k_v must satisfy 0 < k_v < 4 (W in eq 22 is positive definite only then), "
-                f"got {self.k_v}")
+                f"k_v and c_v must satisfy c_v k_v < 4 (W of D14 is positive definite only "
+                f"then), got c_v = {self.c_v}, k_v = {self.k_v}: c_v k_v = "
+                f"{self.c_v * self.k_v:.6g}")
         J = np.array(self.J, dtype=float)
         if J.shape == (3,):
             J = np.diag(J)
@@ -233,7 +272,7 @@ class ControllerParams:
             self.delta, self.m, self.g, *self.J.ravel(),
             1.0 if self.yaw_rate == "paper" else 0.0, self.k_q,
             self.k_i, self.M_i, self.k_iw, self.M_iw, *self.drag_lin, *self.drag_quad,
-            self.tau_c,
+            self.tau_c, self.c_v, self.xy_scale, self.z_up_scale,
         ])
         arr.setflags(write=False)
         object.__setattr__(self, "_array", arr)
@@ -375,5 +414,6 @@ PARAM_LAYOUT: tuple[str, ...] = (
     "k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", "m", "g",
     "J00", "J01", "J02", "J10", "J11", "J12", "J20", "J21", "J22", "yaw_paper", "k_q",
     "k_i", "M_i", "k_iw", "M_iw", "drag_lin0", "drag_lin1", "drag_lin2",
-    "drag_quad0", "drag_quad1", "drag_quad2", "tau_c",
+    "drag_quad0", "drag_quad1", "drag_quad2", "tau_c", "c_v", "xy_scale",
+    "z_up_scale",
 )

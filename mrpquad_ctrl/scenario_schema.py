@@ -192,7 +192,8 @@ SCENARIO_KEYS: dict[str, tuple[_Check | None, bool]] = {
 #: plant). The vehicle model (``m``, ``J``, ``g``) comes from the plant, not from the scenario.
 CONTROLLER_KEYS: tuple[str, ...] = (
     "k_p", "k_v", "k_omega", "k_theta", "k_b", "M_p", "M_v", "delta", "yaw_rate", "jump_rule",
-    "k_q", "k_i", "M_i", "k_iw", "M_iw", "drag_lin", "drag_quad", "tau_c")
+    "k_q", "k_i", "M_i", "k_iw", "M_iw", "drag_lin", "drag_quad", "tau_c", "c_v",
+    "xy_scale", "z_up_scale")
 
 #: Keys of a ``[<name>.initial]`` table.
 INITIAL_KEYS: dict[str, _Check] = {

@@ -52,7 +52,7 @@ from .errors import ParameterError, ParameterTypeError, StaleGainsWarning
 
 #: Keys of a preset's ``[controller]`` table (fields of ControllerParams).
 CONTROLLER_KEYS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "k_q", "M_p", "M_v", "delta",
-                   "k_i", "M_i", "k_iw", "M_iw")
+                   "k_i", "M_i", "k_iw", "M_iw", "c_v", "xy_scale", "z_up_scale")
 #: Gains that may be 0 (the term switched off): the integral action's (D11).
 _MAY_BE_ZERO = ("k_i", "k_iw")
 MIXERS = ("x", "+")

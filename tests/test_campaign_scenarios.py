@@ -370,20 +370,54 @@ def test_a_scenario_file_sets_the_controller_gains(tmp_path):
     assert get_scenario("a", ControllerParams(), library=f).params == ControllerParams()
 
 
-def test_recovery_profile_keeps_the_thrust_inside_the_clamp_and_settles_sooner():
-    """global_fast: the paper's gains with M_p = M_v = 1.9 m/s^2. Its thrust bound
-    m (g + sqrt(3) (M_p + M_v)) stays inside the 7.6 N clamp (so the clamp never binds and
-    Assumption 1 keeps a margin), every run of a 40-run campaign recovers, and the median
-    settling time is below the paper's levels' on the same starts."""
+def test_recovery_profile_keeps_assumption_1_and_settles_sooner():
+    """global_fast: the time-scaled stiff position loop (D14) with raised and horizontally
+    scaled saturation levels (D15). Assumption 1 still holds in hover, the small-signal
+    polynomial is s^2 + (c_v k_p + k_v) s + k_p, every run of a 40-run campaign recovers, and
+    the median settling time is below half the paper's levels' on the same starts (measured
+    on 1000 runs: 1.96 s against 10.4 s)."""
     fast, paper = get_scenario("global_fast"), get_scenario("global")
-    assert fast.params == paper.params.replace(M_p=1.9, M_v=1.9)
-    bound = fast.params.m * (fast.params.g + math.sqrt(3.0) * (fast.params.M_p
-                                                               + fast.params.M_v))
-    assert bound < fast.thrust_limits[1] and fast.params.accel_bound > 3.0
+    assert fast.params == paper.params.replace(k_p=25.0, k_v=2.0, c_v=0.25, M_p=2.7, M_v=2.7,
+                                               xy_scale=1.6)
+    assert fast.params.accel_bound > 0.4
+    roots = np.roots([1.0, fast.params.c_v * fast.params.k_p + fast.params.k_v,
+                      fast.params.k_p])
+    assert np.all(roots.real < -4.0)
     r_fast = run_campaign(fast, ["mrp_hybrid"], runs=40, seed=2)
     r_paper = run_campaign(paper, ["mrp_hybrid"], runs=40, seed=2)
     np.testing.assert_array_equal(r_fast.x0, r_paper.x0)
     m_fast, m_paper = r_fast.metrics["mrp_hybrid"], r_paper.metrics["mrp_hybrid"]
     assert np.all(m_fast["success"] == 1.0)
-    assert np.nanmax(m_fast["thrust_max"]) <= bound
-    assert np.nanmedian(m_fast["settle_time"]) < 0.8 * np.nanmedian(m_paper["settle_time"])
+    assert np.nanmax(m_fast["thrust_max"]) <= fast.thrust_limits[1]
+    assert np.nanmedian(m_fast["settle_time"]) < 0.5 * np.nanmedian(m_paper["settle_time"])
+
+
+def test_hummingbird_recovery_profile_keeps_the_hover_loop_and_shrinks_the_excursion():
+    """global_fast_hummingbird: only the saturation levels change (M_p = M_v = 2, xy_scale
+    2.5, z_up_scale 3), so the law's small-signal Jacobian at hover is the preset's (finite
+    differences);
+    Assumption 1 with the integral bound holds; on the same 40 starts every run recovers and
+    the largest excursion is smaller than with the preset's levels."""
+    from mrpquad_ctrl import control_law
+    from mrpquad_ctrl.trajectory import Hover
+
+    fast, base = get_scenario("global_fast_hummingbird"), get_scenario("global_hummingbird")
+    assert fast.params == base.params.replace(M_p=2.0, M_v=2.0, xy_scale=2.5, z_up_scale=3.0)
+    assert fast.params.accel_bound > 0.2
+    r = Hover((0.0, 0.0, 1.0)).sample(0.0)
+    x0 = np.r_[0.0, 0.0, 1.0, np.zeros(3), 1.0, np.zeros(6)]
+    z0 = np.zeros(10)
+    z0[6] = base.params.m * base.params.g  # the actuator model's trim: hover thrust (D13)
+    h = 1e-6
+    for k in range(6):
+        dx = np.zeros(13)
+        dx[k] = h
+        cols = [(control_law(x0 + dx, r, 0, p, z0).u_p - control_law(x0 - dx, r, 0, p, z0).u_p)
+                / (2 * h) for p in (fast.params, base.params)]
+        np.testing.assert_allclose(cols[0], cols[1], atol=1e-7)
+    r_fast = run_campaign(fast, ["mrp_hybrid"], runs=40, seed=3)
+    r_base = run_campaign(base, ["mrp_hybrid"], runs=40, seed=3)
+    np.testing.assert_array_equal(r_fast.x0, r_base.x0)
+    m_fast, m_base = r_fast.metrics["mrp_hybrid"], r_base.metrics["mrp_hybrid"]
+    assert np.all(m_fast["success"] == 1.0)
+    assert np.max(m_fast["max_pos_err"]) < np.max(m_base["max_pos_err"])

@@ -21,6 +21,10 @@ TRAJ = PaperTrajectory()
 #: Every new term on, at sizes that matter (force bound 1.5 m/s^2, torque bound 0.05 N m).
 FULL = ControllerParams(k_i=2.0, M_i=1.5, k_iw=0.01, M_iw=0.05, drag_lin=(0.3, 0.25, 0.1),
                         drag_quad=(0.02, 0.02, 0.04))
+#: The same with the position-loop time scale (D14: a stiff position gain, c_v k_v = 1.4 < 4),
+#: horizontal saturation levels 1.6 times the vertical ones (D15) and vertical levels twice as
+#: high where they raise the thrust (D16).
+TIMESCALED = FULL.replace(k_p=16.0, k_v=3.5, c_v=0.4, xy_scale=1.6, z_up_scale=2.0)
 
 
 def ref(t):
@@ -126,14 +130,16 @@ def test_drag_feedforward_closed_form_at_hover_speed():
 
 
 # ------------------------------------------------------------------ law derivatives stay exact
+@pytest.mark.parametrize("prm", [FULL, TIMESCALED], ids=["paper-loop", "time-scaled"])
 @pytest.mark.parametrize("name,dname", [("u_p", "du_p"), ("du_p", "ddu_p"),
                                         ("w_star", "dw_star"), ("w_d", "dw_d"),
                                         ("theta_err", "dtheta_err")])
-def test_exact_derivatives_with_integral_and_drag(states, name, dname):
+def test_exact_derivatives_with_integral_and_drag(states, name, dname, prm):
     """With the force acting equal to the estimate (the controller's model, d = d_hat) the
-    law's analytic derivatives equal finite differences along the flow, every term on."""
+    law's analytic derivatives equal finite differences along the flow, every term on (and
+    with the position-loop time scale of D14)."""
     X, Z, t, H = states
-    base, fd = flow_derivative(name, X, Z, t, H, FULL,
+    base, fd = flow_derivative(name, X, Z, t, H, prm,
                                lambda out: out[:, LAW_SLICE["d_hat"]], np.zeros(3))
     assert _rel(base[:, LAW_SLICE[dname]], fd) < 1e-6
 
@@ -171,7 +177,10 @@ def _composite_rate(X, Z, t, H, prm, d, tau_d):
     dV = (dV2 + prm.k_b * np.sum((base[:, LAW_SLICE["d_hat"]] - d) * dz[:, :3], axis=1) / gam
           + np.sum((base[:, LAW_SLICE["tau_hat"]] - tau_d) * dz[:, 3:], axis=1) / prm.k_iw)
     ve, sp, sv = (base[:, LAW_SLICE[k]] for k in ("v_err", "sat_p", "sat_v"))
-    v1dot_nom = -prm.k_p * np.sum(sp**2 + ve * sv + sp * sv, axis=1)
+    # V1' of (21) with the ideal thrust direction, written out (D14: c_v weighs the sigma_p
+    # terms; c_v = 1 is the paper's -k_p (|sigma_p|^2 + v~' sigma_v + sigma_p' sigma_v))
+    c = prm.c_v
+    v1dot_nom = -prm.k_p * np.sum(c * sp**2 + ve * sv + c * sp * sv, axis=1)
     th, we = base[:, LAW_SLICE["theta_err"]], base[:, LAW_SLICE["w_err"]]
     exact = (prm.k_b * v1dot_nom - prm.k_q * prm.k_theta * np.sum(th**2, axis=1)
              - prm.k_omega * np.sum(we**2, axis=1))
@@ -190,15 +199,17 @@ def _band_states(rng, n, d, prm):
     return X, Z, t, H
 
 
-def test_lyapunov_decrease_under_unknown_constant_force_and_torque():
+@pytest.mark.parametrize("prm", [FULL, TIMESCALED], ids=["paper-loop", "time-scaled"])
+def test_lyapunov_decrease_under_unknown_constant_force_and_torque(prm):
     """Where the force estimate has converged (d_hat = d) and for ANY torque estimate, the
     composite V' equals k_b V1'(21) - k_q k_th |th|^2 - k_w |w~|^2 <= -k_b W - ... (37): the
-    torque estimator cancels its error exactly, the thrust coupling is cancelled by varsigma."""
+    torque estimator cancels its error exactly, the thrust coupling is cancelled by varsigma
+    (with the time scale of D14, W is D14's)."""
     rng = np.random.default_rng(11)
     d = np.array([0.6, -0.4, 0.3])  # m/s^2: a 3 m/s wind on a small vehicle is about this
     tau_d = np.array([0.02, -0.015, 0.005])  # N m, a centre-of-mass offset
-    X, Z, t, H = _band_states(rng, 120, d, FULL)
-    dV, exact, bound = _composite_rate(X, Z, t, H, FULL, d, tau_d)
+    X, Z, t, H = _band_states(rng, 120, d, prm)
+    dV, exact, bound = _composite_rate(X, Z, t, H, prm, d, tau_d)
     tol = 1e-7 * max(1.0, np.abs(dV).max())
     np.testing.assert_allclose(dV, exact, atol=tol)
     assert np.max(dV - bound) <= tol

@@ -33,6 +33,8 @@ CAMPAIGNS = (
     ("global_unclamped", "global", "mrp_hybrid,lee_se3", 1000, ("--thrust-clamp", "off"),
      None),
     ("global_fast", "global_fast", "mrp_hybrid,lee_se3", 1000, (), None),
+    ("global_fast_hummingbird", "global_fast_hummingbird", "mrp_hybrid,lee_se3", 1000, (),
+     None),
     ("global_ardrone2", "global_ardrone2", "mrp_hybrid,lee_se3", 1000, (), "AR.Drone 2 (realistic)"),
     ("global_crazyflie", "global_crazyflie", "mrp_hybrid,lee_se3", 1000, (), "Crazyflie (realistic)"),
     ("global_hummingbird", "global_hummingbird", "mrp_hybrid,lee_se3", 1000, (),

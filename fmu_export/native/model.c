@@ -115,9 +115,14 @@ int mrpq_validate(MrpqData *d, char *msg, size_t len) {
             return 1;
         }
     }
-    if (!(d->real[VR_k_v] < 4.0)) {
-        snprintf(msg, len, "k_v must satisfy 0 < k_v < 4 (W in eq 22 is positive definite "
-                 "only then), got %g", d->real[VR_k_v]);
+    if (!(d->real[VR_c_v] * d->real[VR_k_v] < 4.0)) {
+        if (d->real[VR_c_v] == 1.0)
+            snprintf(msg, len, "k_v must satisfy 0 < k_v < 4 (W in eq 22 is positive definite "
+                     "only then), got %g", d->real[VR_k_v]);
+        else
+            snprintf(msg, len, "k_v and c_v must satisfy c_v k_v < 4 (W of D14 is positive "
+                     "definite only then), got c_v = %g, k_v = %g", d->real[VR_c_v],
+                     d->real[VR_k_v]);
         return 1;
     }
     if (check_inertia(d, msg, len)) return 1;

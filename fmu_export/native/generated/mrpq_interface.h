@@ -4,13 +4,13 @@
 #define MRPQ_INTERFACE_H
 
 #define MRPQ_MODEL_NAME "MRPQuadController"
-#define MRPQ_GUID "{46cb0ac8-2671-04be-878d-3ac6d20f6dd3}"
-#define MRPQ_N_VARS 83
+#define MRPQ_GUID "{41d709cc-991b-be50-058a-8169adcd9e38}"
+#define MRPQ_N_VARS 86
 #define MRPQ_N_STATE 13
 #define MRPQ_N_REF 25
 #define MRPQ_N_LAW 93
 #define MRPQ_N_Y 9
-#define MRPQ_N_P 32
+#define MRPQ_N_P 35
 #define MRPQ_N_Z 10 /* integral-action states (mrpquad_ctrl.law.Z_BLOCKS) */
 #define MRPQ_LAW_DZ 80 /* their rate in the law output */
 #define MRPQ_QUAT_TOL 1e-06 /* mrpquad_ctrl.law.QUAT_TOL */
@@ -123,6 +123,9 @@ enum MrpqVR {
     VR_drag_quad0 = 80,
     VR_drag_quad1 = 81,
     VR_drag_quad2 = 82,
+    VR_c_v = 83,
+    VR_xy_scale = 84,
+    VR_z_up_scale = 85,
 };
 
 enum MrpqKind { MRPQ_INPUT, MRPQ_OUTPUT, MRPQ_TUNABLE, MRPQ_FIXED };
@@ -218,12 +221,15 @@ static const MrpqVar MRPQ_VARS[MRPQ_N_VARS] = {
     {"drag_quad0", 0, MRPQ_TUNABLE, 0.0},
     {"drag_quad1", 0, MRPQ_TUNABLE, 0.0},
     {"drag_quad2", 0, MRPQ_TUNABLE, 0.0},
+    {"c_v", 0, MRPQ_TUNABLE, 1.0},
+    {"xy_scale", 0, MRPQ_TUNABLE, 1.0},
+    {"z_up_scale", 0, MRPQ_TUNABLE, 1.0},
 };
 
 /* value reference of each entry of ControllerParams.as_array() (-1: yaw_paper, 1 when yaw_rate is the paper's code) */
-static const int MRPQ_P_VR[MRPQ_N_P] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_Jxx, VR_Jxy, VR_Jxz, VR_Jxy, VR_Jyy, VR_Jyz, VR_Jxz, VR_Jyz, VR_Jzz, -1, VR_k_q, VR_k_i, VR_M_i, VR_k_iw, VR_M_iw, VR_drag_lin0, VR_drag_lin1, VR_drag_lin2, VR_drag_quad0, VR_drag_quad1, VR_drag_quad2, VR_tau_c};
+static const int MRPQ_P_VR[MRPQ_N_P] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_Jxx, VR_Jxy, VR_Jxz, VR_Jxy, VR_Jyy, VR_Jyz, VR_Jxz, VR_Jyz, VR_Jzz, -1, VR_k_q, VR_k_i, VR_M_i, VR_k_iw, VR_M_iw, VR_drag_lin0, VR_drag_lin1, VR_drag_lin2, VR_drag_quad0, VR_drag_quad1, VR_drag_quad2, VR_tau_c, VR_c_v, VR_xy_scale, VR_z_up_scale};
 /* parameters that must be finite and > 0 (ControllerParams' POSITIVE_FIELDS) */
-static const int MRPQ_POSITIVE_VR[] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_k_q, VR_M_i, VR_M_iw};
+static const int MRPQ_POSITIVE_VR[] = {VR_k_p, VR_k_v, VR_k_omega, VR_k_theta, VR_k_b, VR_M_p, VR_M_v, VR_delta, VR_m, VR_g, VR_k_q, VR_M_i, VR_M_iw, VR_c_v, VR_xy_scale, VR_z_up_scale};
 #define MRPQ_N_POSITIVE ((int)(sizeof(MRPQ_POSITIVE_VR) / sizeof(MRPQ_POSITIVE_VR[0])))
 /* parameters that must be finite and >= 0 (NONNEGATIVE_FIELDS and the drag vectors) */
 static const int MRPQ_NONNEG_VR[] = {VR_k_i, VR_k_iw, VR_tau_c, VR_drag_lin0, VR_drag_lin1, VR_drag_lin2, VR_drag_quad0, VR_drag_quad1, VR_drag_quad2};
@@ -236,9 +242,9 @@ static const int MRPQ_NONNEG_VR[] = {VR_k_i, VR_k_iw, VR_tau_c, VR_drag_lin0, VR
 #define MRPQ_RULE_PAPER_CODE 1
 
 /* FMI 3.0: array variables over the FMI 2 storage (fmu_export/native/fmi3.py) */
-#define MRPQ_TOKEN3 "{a02bd143-d407-f172-b93c-7f4890bd430e}"
-#define MRPQ_N_VARS3 56
-#define MRPQ_VR3_TIME 55
+#define MRPQ_TOKEN3 "{544cc5c6-c6cf-aa23-c3a2-41c9ecf71e95}"
+#define MRPQ_N_VARS3 59
+#define MRPQ_VR3_TIME 58
 typedef struct {
     int first; /* FMI 2 value reference of element 1 (-1: time) */
     int count;
@@ -299,7 +305,10 @@ static const MrpqVar3 MRPQ_VARS3[MRPQ_N_VARS3] = {
     {80, 1}, /* 52: drag_quad0 */
     {81, 1}, /* 53: drag_quad1 */
     {82, 1}, /* 54: drag_quad2 */
-    {-1, 1}, /* 55: time */
+    {83, 1}, /* 55: c_v */
+    {84, 1}, /* 56: xy_scale */
+    {85, 1}, /* 57: z_up_scale */
+    {-1, 1}, /* 58: time */
 };
 
 #endif
