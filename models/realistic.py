@@ -65,6 +65,7 @@ import numpy as np
 from numba import njit
 
 from mrpquad_ctrl.signals import INPUT_NAMES, STATE_NAMES, vector_names
+from mrpquad_ctrl.vehicles import MIXER_PRIORITIES as _VEHICLE_MIXER_PRIORITIES
 
 from .quadrotor import (
     DEFAULT_G,
@@ -113,8 +114,9 @@ _DIR = 25   # 25..28: yaw reaction signs d_i
 _MIX = 29   # 29..44: mixer matrix A^-1, row-major 4 x 4: f = A^-1 (T, tau_x, tau_y, tau_z)
 _PRIO = 45  # saturation priority: 0 thrust first, 1 attitude (roll/pitch) first
 N_PVEC = 46
-#: Saturation priorities of the mixer (``RotorcraftParams.mixer_priority``).
-MIXER_PRIORITIES = ("thrust", "attitude")
+#: Saturation priorities of the mixer (``RotorcraftParams.mixer_priority``): the vehicle
+#: files' (:data:`mrpquad_ctrl.vehicles.MIXER_PRIORITIES`).
+MIXER_PRIORITIES = _VEHICLE_MIXER_PRIORITIES
 
 
 # --------------------------------------------------------------------------------------------
@@ -294,7 +296,7 @@ class RotorcraftParams:
         ``layout``, ``rotor_positions`` -> ``rotor_pos`` (only where they differ from the
         layout's by more than 1e-6 m), ``rotor_directions`` ->
         ``rotor_dirs``, ``k_eta``, ``k_m``, ``k_d``, ``k_z``, ``tau_m``, ``speed_min/max`` ->
-        ``omega_min/max``, ``drag`` -> ``c_D``. The preset's translational-lift and flapping
+        ``omega_min/max``, ``drag`` -> ``c_D``, ``mixer_priority``. The preset's translational-lift and flapping
         coefficients (``k_h``, ``k_flap``) are not modelled by this plant.
 
         Returns
@@ -309,7 +311,7 @@ class RotorcraftParams:
                 "layout": v.mixer, "rotor_dirs": tuple(float(d) for d in v.rotor_directions),
                 "k_eta": v.k_eta, "k_m": v.k_m, "omega_min": v.speed_min,
                 "omega_max": v.speed_max, "tau_m": v.tau_m, "k_d": v.k_d, "k_z": v.k_z,
-                "c_D": tuple(float(c) for c in v.drag)}
+                "c_D": tuple(float(c) for c in v.drag), "mixer_priority": v.mixer_priority}
         # hub positions: the layout's (exact) where the file lists them (to its printed
         # digits), otherwise the file's own geometry
         pos = np.array(v.rotor_positions, dtype=float)

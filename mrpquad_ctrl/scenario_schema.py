@@ -183,6 +183,7 @@ SCENARIO_KEYS: dict[str, tuple[_Check | None, bool]] = {
     "initial": (None, False),  # a table, INITIAL_KEYS
     "noise_std": (_noise, False),
     "thrust_max": (_thrust_max, False),
+    "mixer_priority": (_one_of("thrust", "attitude"), False),
     "controller": (None, False),  # a table, CONTROLLER_KEYS
 }
 
@@ -317,6 +318,10 @@ def _scenario(where: str, name: str, e: dict) -> None:
     if "thrust_max" in e and e.get("plant", "rigid") != "rigid":
         raise ScenarioError(f"{where}: [{name}] thrust_max applies to plant = \"rigid\" only: "
                             f"the realistic plant {e['plant']!r} limits its rotors itself")
+    if "mixer_priority" in e and not e.get("plant", "rigid").startswith("realistic:"):
+        raise ScenarioError(f"{where}: [{name}] mixer_priority applies to a realistic plant "
+                            f"only (plant = \"realistic:<vehicle>\"): the rigid body has no "
+                            f"rotors to mix")
     if "noise_std" in e and e.get("plant", "rigid") != "rigid":
         raise ScenarioError(f"{where}: [{name}] noise_std applies to plant = \"rigid\" only "
                             f"(the realistic plant has its own sensor noise model)")

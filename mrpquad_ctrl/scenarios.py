@@ -59,7 +59,7 @@ from .scenario_schema import validate_library
 from .signals import N_STATE
 from .simulate import initial_state
 from .trajectory import Trajectory, make_trajectory
-from .vehicles import list_vehicles, load_vehicle
+from .vehicles import MIXER_PRIORITIES, list_vehicles, load_vehicle
 
 __all__ = [
     "GAIN_SETS",
@@ -174,6 +174,9 @@ class Scenario:
         The plant option of the rigid body: thrust applied clamped to ``[0, T_max]`` (N) for
         every controller (the ``thrust_max`` field: a number, or a preset's rotor total
         ``4 k_eta speed_max^2``); None: applied as commanded.
+    mixer_priority : {"thrust", "attitude"} or None
+        The realistic plant's mixer priority (the ``mixer_priority`` field); None: the
+        vehicle file's (``[rotors] mixer_priority``, default ``"thrust"``).
     """
 
     name: str
@@ -189,6 +192,7 @@ class Scenario:
     initial_state_description: str = ""
     noise_key: int = field(default=0, repr=False)
     thrust_limits: tuple[float, float] | None = None
+    mixer_priority: str | None = None
 
     def __post_init__(self) -> None:
         if self.x0 is None:
@@ -203,6 +207,17 @@ class Scenario:
     def vehicle(self) -> str | None:
         """The vehicle of a realistic plant, else None."""
         return self.plant.split(":", 1)[1] if self.plant.startswith("realistic:") else None
+
+    @property
+    def rotorcraft_params(self):
+        """:class:`mrpquad_models.realistic.RotorcraftParams` of a realistic plant (with the
+        scenario's ``mixer_priority`` over the vehicle's), else None."""
+        if self.vehicle is None:
+            return None
+        from mrpquad_models.realistic import RotorcraftParams
+
+        over = {} if self.mixer_priority is None else {"mixer_priority": self.mixer_priority}
+        return RotorcraftParams.from_vehicle(self.vehicle, **over)
 
     def draw(self, seed: np.random.SeedSequence) -> tuple[np.ndarray, np.uint64]:
         """One run's initial state and noise key from its own seed sequence child.
@@ -367,7 +382,8 @@ def _build(name: str, library: str | None, params: ControllerParams | None) -> S
     return Scenario(name, e["description"], traj, prm, float(e["t_final"]),
                     plant, initial, noise, h0,
                     initial_state_description=e.get("initial_description", ""),
-                    thrust_limits=thrust_limits(e.get("thrust_max")))
+                    thrust_limits=thrust_limits(e.get("thrust_max")),
+                    mixer_priority=e.get("mixer_priority"))
 
 
 def thrust_limits(thrust_max: float | str | None) -> tuple[float, float] | None:
@@ -562,6 +578,8 @@ class PlantChoice:
         Seeded sensor noise (realistic plant only).
     seed : int, optional
         Seed of the noise (required with ``noise``).
+    mixer_priority : {"thrust", "attitude"}, optional
+        The realistic plant's mixer priority over the vehicle file's (realistic plant only).
 
     Raises
     ------
@@ -574,6 +592,7 @@ class PlantChoice:
     vehicle: str = "paper"
     noise: bool = False
     seed: int | None = None
+    mixer_priority: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in PLANT_KINDS:
@@ -587,6 +606,12 @@ class PlantChoice:
                 f"presets with rotors: {', '.join(rotors)}")
         if self.noise and self.kind != "realistic":
             raise ParameterError("sensor noise exists only on the realistic plant")
+        if self.mixer_priority is not None and self.kind != "realistic":
+            raise ParameterError("mixer_priority exists only on the realistic plant (the "
+                                 "ideal plant has no rotors to mix)")
+        if self.mixer_priority not in (None, *MIXER_PRIORITIES):
+            raise ParameterError(f"mixer_priority must be one of {MIXER_PRIORITIES}, got "
+                                 f"{self.mixer_priority!r}")
         if self.noise != (self.seed is not None):
             raise ParameterError("sensor noise needs a seed, and a seed needs noise "
                                  f"(noise={self.noise}, seed={self.seed!r})")
@@ -603,7 +628,8 @@ class PlantChoice:
             return None
         from mrpquad_models.realistic import RotorcraftParams
 
-        return RotorcraftParams.from_vehicle(self.vehicle)
+        over = {} if self.mixer_priority is None else {"mixer_priority": self.mixer_priority}
+        return RotorcraftParams.from_vehicle(self.vehicle, **over)
 
     def controller_params(self, gains: str = "vehicle") -> ControllerParams:
         """:func:`vehicle_gains` of this vehicle; on the ideal plant, which has no drag and
@@ -667,11 +693,15 @@ class PlantChoice:
         return realistic_initial_state(x13, self.rotorcraft_params)
 
     def to_dict(self) -> dict:
-        """JSON-friendly record (``kind, vehicle, noise, seed``).
+        """JSON-friendly record (``kind, vehicle, noise, seed``; ``mixer_priority`` of the
+        realistic plant).
 
         Returns
         -------
         dict
         """
-        return {"kind": self.kind, "vehicle": str(self.vehicle), "noise": self.noise,
-                "seed": self.seed}
+        out = {"kind": self.kind, "vehicle": str(self.vehicle), "noise": self.noise,
+               "seed": self.seed}
+        if self.kind == "realistic":
+            out["mixer_priority"] = self.rotorcraft_params.mixer_priority
+        return out

@@ -56,6 +56,10 @@ CONTROLLER_KEYS = ("k_p", "k_v", "k_omega", "k_theta", "k_b", "k_q", "M_p", "M_v
 #: Gains that may be 0 (the term switched off): the integral action's (D11).
 _MAY_BE_ZERO = ("k_i", "k_iw")
 MIXERS = ("x", "+")
+#: Saturation priorities of a mixer (``[rotors] mixer_priority``; the realistic plant's
+#: ``RotorcraftParams.mixer_priority``): ``"thrust"`` keeps the collective thrust first,
+#: ``"attitude"`` keeps roll/pitch torque first (PX4's order with air mode off).
+MIXER_PRIORITIES = ("thrust", "attitude")
 _ROTOR_SCALARS = ("arm_length", "k_eta", "k_m", "k_d", "k_z", "k_h", "k_flap", "tau_m")
 
 #: The keys a vehicle file may hold, per table (``None``: the top level). Anything else is
@@ -64,7 +68,7 @@ SCHEMA: dict[str | None, tuple[str, ...]] = {
     None: ("name", "description", "body", "rotors", "controller", "tuning"),
     "body": ("mass", "inertia", "drag"),
     "rotors": ("mixer", "arm_length", "positions", "directions", "speed_min", "speed_max",
-               *_ROTOR_SCALARS),
+               "mixer_priority", *_ROTOR_SCALARS),
     "controller": CONTROLLER_KEYS,
     "tuning": ("command", "fingerprint", "tuned_for", "tool_version", "date", "grid",
                "meets_constraints", "score", "input_disk_gm_db", "input_disk_pm_deg",
@@ -193,6 +197,9 @@ class Vehicle:
         The file it was read from.
     tuning : dict
         The file's ``[tuning]`` record (empty: the gains, if any, were set by hand).
+    mixer_priority : {"thrust", "attitude"}
+        What the vehicle's mixer keeps first when the rotors saturate (:data:`MIXER_PRIORITIES`,
+        ``[rotors] mixer_priority``, default ``"thrust"``); the realistic plant's mixer.
     """
 
     name: str
@@ -216,6 +223,7 @@ class Vehicle:
     controller: dict = field(default_factory=dict, compare=False)
     source: str = ""
     tuning: dict = field(default_factory=dict, compare=False)
+    mixer_priority: str = "thrust"
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -383,6 +391,10 @@ def _parse(data: dict, source: str) -> Vehicle:
     mixer = need(rot, "rotors", "mixer")
     if mixer not in MIXERS:
         raise ParameterError(f"{where} mixer must be one of {MIXERS}, got {mixer!r}")
+    prio = rot.get("mixer_priority", "thrust")
+    if isinstance(prio, bool) or prio not in MIXER_PRIORITIES:
+        raise ParameterError(f"{where} mixer_priority must be one of {MIXER_PRIORITIES} "
+                             f"(thrust kept first, or roll/pitch torque first), got {prio!r}")
     pos = _matrix(f"{where} positions", need(rot, "rotors", "positions"), (4, 3))
     P = np.array(pos)
     if not np.allclose(np.hypot(P[:, 0], P[:, 1]), sc["arm_length"], rtol=1e-6):
@@ -420,7 +432,8 @@ def _parse(data: dict, source: str) -> Vehicle:
                    inertia=inertia, drag=drag, mixer=mixer, rotor_positions=pos,
                    rotor_directions=tuple(int(d) for d in dirs), speed_min=lo, speed_max=hi,
                    controller=gains, source=source,
-                   tuning=_tuning_record(data.get("tuning"), source), **sc)
+                   tuning=_tuning_record(data.get("tuning"), source), mixer_priority=prio,
+                   **sc)
 
 
 def load_vehicle(name: str | Path | Vehicle) -> Vehicle:

@@ -12,7 +12,7 @@ import pytest
 import mrpquad_ctrl as mq
 from mrpquad_ctrl.campaigns.batch import CONTROLLERS, simulate_batch
 from mrpquad_ctrl.campaigns.campaign import run_campaign
-from mrpquad_ctrl.campaigns.metrics import run_metrics
+from mrpquad_ctrl.campaigns.metrics import batch_metrics, run_metrics
 from mrpquad_ctrl.cli import main
 from mrpquad_ctrl.errors import ParameterError, ScenarioError
 from mrpquad_ctrl.params import ControllerParams
@@ -421,3 +421,83 @@ def test_hummingbird_recovery_profile_keeps_the_hover_loop_and_shrinks_the_excur
     m_fast, m_base = r_fast.metrics["mrp_hybrid"], r_base.metrics["mrp_hybrid"]
     assert np.all(m_fast["success"] == 1.0)
     assert np.max(m_fast["max_pos_err"]) < np.max(m_base["max_pos_err"])
+
+
+# ------------------------------------------------------------------ mixer priority (issue 16)
+_REALISTIC = """
+[r]
+description = "hover recovery from 170 deg on the realistic AR.Drone 2"
+trajectory = "hover"
+t_final = 2.0
+plant = "realistic:ardrone2"
+{extra}
+[r.trajectory_args]
+position = [0.0, 0.0, 1.0]
+[r.initial]
+position = "reference"
+attitude = "axis_angle"
+angle_deg = [150.0, 175.0]
+axis = [1.0, 0.0, 0.0]
+"""
+
+
+def test_scenario_mixer_priority_reaches_the_campaign_plant(tmp_path):
+    """``mixer_priority = "attitude"`` in a scenario file is the realistic plant's mixer in a
+    campaign: the runs equal simulate_batch on RotorcraftParams(mixer_priority="attitude")
+    and differ from the vehicle's default thrust-first mixer on the same starts."""
+    from mrpquad_models.realistic import RotorcraftParams, realistic_initial_state
+
+    f = tmp_path / "mix.toml"
+    f.write_text(_REALISTIC.format(extra='mixer_priority = "attitude"'))
+    sc = get_scenario("r", library=f)
+    assert sc.mixer_priority == "attitude"
+    assert sc.rotorcraft_params.mixer_priority == "attitude"
+    res = run_campaign(sc, ["mrp_hybrid"], runs=4, seed=5)
+    rp = RotorcraftParams.from_vehicle("ardrone2", mixer_priority="attitude")
+    X = np.array([realistic_initial_state(x, rp) for x in res.x0])
+    ref = simulate_batch(X, sc.trajectory, t_final=2.0, params=sc.params, plant=rp)
+    want = batch_metrics(ref)
+    np.testing.assert_array_equal(res.metrics["mrp_hybrid"]["max_pos_err"],
+                                  want["max_pos_err"])
+    g = tmp_path / "default.toml"
+    g.write_text(_REALISTIC.format(extra=""))
+    assert get_scenario("r", library=g).rotorcraft_params.mixer_priority == "thrust"
+    other = run_campaign(get_scenario("r", library=g), ["mrp_hybrid"], runs=4, seed=5)
+    assert not np.array_equal(other.metrics["mrp_hybrid"]["max_pos_err"],
+                              res.metrics["mrp_hybrid"]["max_pos_err"])
+
+
+@pytest.mark.parametrize("extra,plant,words", [
+    ('mixer_priority = "px4"', None, "mixer_priority must be one of 'thrust', 'attitude'"),
+    ('mixer_priority = "attitude"', "rigid", "mixer_priority applies to a realistic plant"),
+])
+def test_scenario_mixer_priority_is_checked(tmp_path, extra, plant, words):
+    f = tmp_path / "bad.toml"
+    text = _REALISTIC.format(extra=extra)
+    if plant:
+        text = text.replace('plant = "realistic:ardrone2"', f'plant = "{plant}"')
+    f.write_text(text)
+    with pytest.raises(mq.errors.ScenarioError, match=words):
+        get_scenario("r", library=f)
+
+
+def test_vehicle_file_mixer_priority(tmp_path):
+    """``[rotors] mixer_priority`` of a vehicle file sets the realistic plant's mixer; a
+    value outside the two is refused with the key and the allowed values."""
+    from importlib import resources
+
+    from mrpquad_models.realistic import RotorcraftParams
+    from mrpquad_ctrl.vehicles import load_vehicle
+
+    text = (resources.files("mrpquad_ctrl") / "vehicle_data" / "crazyflie.toml").read_text()
+    assert "mixer_priority" not in text
+    good = tmp_path / "cf_att.toml"
+    good.write_text(text.replace('[rotors]\n', '[rotors]\nmixer_priority = "attitude"\n', 1))
+    assert load_vehicle(good).mixer_priority == "attitude"
+    assert RotorcraftParams.from_vehicle(good).mixer_priority == "attitude"
+    assert RotorcraftParams.from_vehicle("crazyflie").mixer_priority == "thrust"
+    bad = tmp_path / "cf_bad.toml"
+    bad.write_text(text.replace('[rotors]\n', '[rotors]\nmixer_priority = "yaw"\n', 1))
+    with pytest.raises(mq.errors.ParameterError,
+                       match=r"\[rotors\] mixer_priority must be one of"):
+        load_vehicle(bad)

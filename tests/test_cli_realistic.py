@@ -60,7 +60,7 @@ def test_cli_realistic_run_writes_the_plant_block_and_rotor_usage(tmp_path, caps
     assert rc == 0, cap.err
     rep = _report(out)
     assert rep["plant"] == {"kind": "realistic", "vehicle": "ardrone2", "noise": False,
-                            "seed": None, "gains": "vehicle",
+                            "seed": None, "gains": "vehicle", "mixer_priority": "thrust",
                             "continuous_run": rep["plant"]["continuous_run"]}
     assert rep["plant"]["continuous_run"].startswith("skipped")
     assert rep["continuous"] is None and rep["termination"]["continuous"] is None

@@ -152,10 +152,9 @@ def _run_realistic(sc: Scenario, controller: str, X0: np.ndarray, keys: np.ndarr
                    ) -> dict[str, np.ndarray]:
     """Runs of a scenario on a realistic plant: the compiled batch with that plant (each run
     equal to :func:`~mrpquad_ctrl.simulate_sampled` on it), rotors starting at hover speed."""
-    from mrpquad_models import RotorcraftParams
     from mrpquad_models.realistic import realistic_initial_state
 
-    rp = RotorcraftParams.from_vehicle(sc.vehicle)
+    rp = sc.rotorcraft_params
     X = np.array([realistic_initial_state(x0, rp) for x0 in X0])
     res = simulate_batch(X, sc.trajectory, t_final=t_final, params=sc.params, dt=dt,
                          substeps=substeps, controller=controller, log_every=log_every,

@@ -121,7 +121,8 @@ def _plant_choice(args: argparse.Namespace, sc: Scenario
     seed = (0 if args.seed is None else args.seed) if args.noise else None
     if seed is not None and seed < 0:
         raise CLIError(f"--seed must be an integer >= 0, got {seed}")
-    choice = PlantChoice(kind, vehicle, noise=args.noise, seed=seed)
+    prio = sc.mixer_priority if kind == "realistic" else None
+    choice = PlantChoice(kind, vehicle, noise=args.noise, seed=seed, mixer_priority=prio)
     gains = ("vehicle", "paper") if args.compare_gains else (args.gains or "vehicle",)
     return choice, gains
 
