@@ -207,8 +207,18 @@ class RotorcraftParams:
     Raises
     ------
     ValueError
-        Naming the parameter out of range, or if the allocation matrix is singular.
+        Naming the parameter out of range, or if the allocation matrix is singular. A value
+        outside the plausible range of the vehicle files (:data:`mrpquad_ctrl.vehicles.RANGES`:
+        mass, principal moments of J, arm, k_eta, k_m, tau_m, k_d, k_z, c_D, omega_max) is a
+        :class:`~mrpquad_ctrl.errors.ParameterError` (a ValueError) naming the field, the value
+        and the range.
     """
+
+    #: Fields checked against :data:`mrpquad_ctrl.vehicles.RANGES`: field, key there, unit.
+    _PLAUSIBLE = (("mass", "mass", "kg"), ("arm", "arm_length", "m"),
+                  ("k_eta", "k_eta", "N/(rad/s)^2"), ("k_m", "k_m", "N m/(rad/s)^2"),
+                  ("tau_m", "tau_m", "s"), ("k_d", "k_d", "kg/rad"), ("k_z", "k_z", "kg/rad"),
+                  ("omega_max", "speed_max", "rad/s"))
 
     mass: float = 0.46
     J: np.ndarray = field(default_factory=lambda: DEFAULT_J.copy())
@@ -261,6 +271,7 @@ class RotorcraftParams:
             if pos.shape != (4, 3) or not np.all(np.isfinite(pos)):
                 raise ValueError(f"rotor_pos must be a finite (4, 3) array, got {pos.shape}")
         J = _inertia_matrix(self.J)
+        self._check_plausible(J, c_D)
         A = allocation_matrix(pos, dirs, self.k_m / self.k_eta)
         if np.linalg.cond(A) > 1e8:
             raise ValueError("the rotor geometry gives a singular allocation matrix")
@@ -275,6 +286,18 @@ class RotorcraftParams:
         put(self, "rotor_dirs", tuple(float(d) for d in dirs))
         put(self, "f_min", self.k_eta * self.omega_min ** 2)
         put(self, "f_max", self.k_eta * self.omega_max ** 2)
+
+    def _check_plausible(self, J: np.ndarray, c_D: np.ndarray) -> None:
+        """The vehicle files' plausible ranges (one table: :data:`mrpquad_ctrl.vehicles.
+        RANGES`), so ``mass=1e300`` is refused here as in a vehicle file."""
+        from mrpquad_ctrl.vehicles import _in_range
+
+        for name, key, unit in self._PLAUSIBLE:
+            _in_range(f"RotorcraftParams {name}", key, getattr(self, name), unit)
+        for ev in np.linalg.eigvalsh(J):
+            _in_range("RotorcraftParams J (principal moment)", "inertia", float(ev), "kg m^2")
+        for c in c_D:
+            _in_range("RotorcraftParams c_D", "drag", float(c), "N/(m/s)^2")
 
     @classmethod
     def from_vehicle(cls, vehicle, **overrides) -> RotorcraftParams:

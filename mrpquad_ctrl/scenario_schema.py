@@ -161,11 +161,17 @@ def _thrust_max(_key: str, v) -> None:
         if v <= 0:
             raise _Bad(text)
         from .params import ControllerParams
+        from .vehicles import MAX_THRUST_TO_WEIGHT
 
         weight = ControllerParams().m * ControllerParams().g
         if v < weight:
             raise _Bad(f"a number >= the rigid body's weight m g = {weight:.4g} N "
                        f"(thrust-to-weight >= 1), or a vehicle preset: " + ", ".join(presets))
+        if v > MAX_THRUST_TO_WEIGHT * weight:
+            raise _Bad(f"a number in [{weight:.4g}, {MAX_THRUST_TO_WEIGHT * weight:.4g}] N "
+                       f"(thrust-to-weight of the rigid body, m g = {weight:.4g} N, from 1 to "
+                       f"the plausible {MAX_THRUST_TO_WEIGHT:g}), or a vehicle preset: "
+                       + ", ".join(presets))
         return
     if v not in presets:
         raise _Bad(text)

@@ -97,6 +97,10 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 #: Smallest accepted ratio of the rotors' maximum total thrust to the weight (g = 9.81).
 MIN_THRUST_TO_WEIGHT = 1.0
+#: Largest plausible ratio of maximum total thrust to weight: racing quadrotors reach about
+#: 10-15 (the Hummingbird preset: 10.2); above 20 a thrust limit is a typo or a unit error,
+#: for a vehicle's rotors and for a thrust clamp (``thrust_max``, ``thrust_limits``) alike.
+MAX_THRUST_TO_WEIGHT = 20.0
 
 
 def _data_dir():
@@ -409,6 +413,11 @@ def _parse(data: dict, source: str) -> Vehicle:
                 f"{where}: thrust-to-weight 4 k_eta speed_max^2 / (m g) = {tw:.3g} is below "
                 f"{MIN_THRUST_TO_WEIGHT:g} (k_eta = {sc['k_eta']:g}, speed_max = {hi:g} rad/s, "
                 f"mass = {mass:g} kg): the rotors cannot carry the vehicle")
+        if tw > MAX_THRUST_TO_WEIGHT:
+            raise ParameterError(
+                f"{where}: thrust-to-weight 4 k_eta speed_max^2 / (m g) = {tw:.3g} is above "
+                f"the plausible {MAX_THRUST_TO_WEIGHT:g} (k_eta = {sc['k_eta']:g}, speed_max = "
+                f"{hi:g} rad/s, mass = {mass:g} kg): a typo or a unit error?")
     unknown = sorted(set(ctl) - set(CONTROLLER_KEYS))
     if unknown:
         raise ParameterError(f"{source} [controller] has unknown keys {unknown}; "

@@ -423,8 +423,11 @@ def _params_stack(params, N: int, vector=ControllerParams.as_array
     return distinct, np.stack([np.asarray(vector(p), float) for p in distinct]), idx
 
 
-def _thrust_limits(limits) -> tuple[float, float]:
-    """The loop's clamp bounds of ``thrust_limits`` (None: -inf, inf, no clamp)."""
+def _thrust_limits(limits, weight: float) -> tuple[float, float]:
+    """The loop's clamp bounds of ``thrust_limits`` (None: -inf, inf, no clamp); ``T_hi`` at
+    most :data:`~mrpquad_ctrl.vehicles.MAX_THRUST_TO_WEIGHT` times the plant's ``weight``."""
+    from ..vehicles import MAX_THRUST_TO_WEIGHT
+
     if limits is None:
         return -math.inf, math.inf
     try:
@@ -435,6 +438,11 @@ def _thrust_limits(limits) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise ParameterError(f"thrust_limits must be finite with T_lo < T_hi, got "
                              f"({lo:g}, {hi:g})")
+    if hi > MAX_THRUST_TO_WEIGHT * weight:
+        raise ParameterError(f"thrust_limits T_hi = {hi:g} N is more than "
+                             f"{MAX_THRUST_TO_WEIGHT:g} times the plant's weight m g = "
+                             f"{weight:.4g} N (the plausible thrust-to-weight); allowed: T_hi "
+                             f"<= {MAX_THRUST_TO_WEIGHT * weight:.4g} N")
     return lo, hi
 
 
@@ -494,6 +502,8 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
         Plant option: the thrust applied is the command clamped to ``[T_lo, T_hi]`` (N) for
         every controller alike (an actuator that cannot give more or less), e.g.
         ``(0, T_max)`` of the rotors; the logs (``T``, ``u``) hold the thrust applied.
+        ``T_hi`` is at most ``MAX_THRUST_TO_WEIGHT`` (20) times the plant's weight ``m g``
+        (:data:`mrpquad_ctrl.vehicles.MAX_THRUST_TO_WEIGHT`).
         Default: applied as commanded (the loop clamps to ``[-inf, inf]``, bit for bit the
         command).
 
@@ -610,7 +620,7 @@ def simulate_batch(X0, trajectory: Trajectory | None = None, *, t_final: float,
     last = np.empty(N, np.int64)
     njumps = np.empty(N)
     assert P.shape[1] >= N_PARAM
-    T_lo, T_hi = _thrust_limits(thrust_limits)
+    T_lo, T_hi = _thrust_limits(thrust_limits, float(m) * float(g))
     with _BATCH_LOCK:
         batch_kernel(spec.step, spec.log_row, realistic)(
             X, R, ref_of, P, par_of, RULE_CODES[rule], H0, max_jumps, n, dt, substeps,
