@@ -542,7 +542,7 @@ class MRPQuadController(Fmi2Slave):
             from mrpquad_ctrl.hybrid import HybridController, HybridMemory
             from mrpquad_ctrl.law import LAW_SLICE
             from mrpquad_ctrl.params import ControllerParams
-            from mrpquad_ctrl.trajectory import Hover, PaperTrajectory
+            from mrpquad_ctrl.trajectory import Hover, PaperTrajectory, check_accel_bound
         except ImportError as exc:
             raise ImportError(
                 f"{MODEL_NAME}.fmu runs the control law of the Python package mrpquad "
@@ -554,6 +554,7 @@ class MRPQuadController(Fmi2Slave):
         self._Memory = HybridMemory
         self._Params = ControllerParams
         self._traj_classes = (PaperTrajectory, Hover)
+        self._check_accel_bound = check_accel_bound
         self._th = LAW_SLICE["theta_err"]
         self._pe = LAW_SLICE["p_err"]
         self._v2 = LAW_SLICE["V2"].start
@@ -927,7 +928,12 @@ class MRPQuadController(Fmi2Slave):
         """
         if self._dirty or self._prm is None:
             prm = self._build_params()
+            # Assumption 1 with any reference, the external one included: a bound <= 0
+            # (e.g. M_p = M_v = 100) leaves no feasible reference, not even hover
+            self._check_accel_bound(prm, "parameters M_p, M_v, M_i, k_i, g")
             traj = self._build_trajectory(prm)
+            if traj is not None:
+                traj.check_controller(prm, "internal reference")
             h0 = self._val[VR["mrp_set_start"]]
             self._ctrl = self._Controller(prm, mrp_set=h0 or None)
             self._prm, self._traj = prm, traj

@@ -221,7 +221,8 @@ def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = 
     Parameters
     ----------
     trajectory : Trajectory
-        Reference; Assumption 1 is checked against the controller's ``M_p, M_v, g``.
+        Reference; Assumption 1 is checked against the controller's bound
+        (:attr:`ControllerParams.accel_bound`: ``M_p, M_v``, ``M_i`` with ``k_i > 0``, ``g``).
     params : ControllerParams, optional
         Controller parameters (paper defaults).
     plant : control.NonlinearIOSystem, optional
@@ -254,7 +255,7 @@ def closed_loop_iosys(trajectory: Trajectory, params: ControllerParams | None = 
     (4, 13, ['T', 'tau[0]', 'tau[1]', 'tau[2]'])
     """
     prm = params or ControllerParams()
-    trajectory.check_assumption1(prm.M_p, prm.M_v, prm.g)
+    trajectory.check_controller(prm, "closed_loop_iosys: params")
     if plant is None:
         from mrpquad_models import quadrotor_iosys
 

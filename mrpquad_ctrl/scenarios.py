@@ -52,13 +52,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError, ScenarioError
+from .errors import AssumptionViolation, ParameterError, ScenarioError
 from .params import ControllerParams
 from .scenario_schema import has_rotor_model as _has_rotor_model
 from .scenario_schema import validate_library
 from .signals import N_STATE
 from .simulate import initial_state
-from .trajectory import Trajectory, make_trajectory
+from .trajectory import Trajectory, check_accel_bound, make_trajectory
 from .vehicles import list_vehicles, load_vehicle
 
 __all__ = [
@@ -356,14 +356,21 @@ def _build(name: str, library: str | None, params: ControllerParams | None) -> S
     h0 = initial.get("mrp_set")
     if h0 not in (None, 1, -1):
         raise ScenarioError(f"scenario {name!r}: initial.mrp_set must be 1 or -1, got {h0!r}")
+    where = "the library" if library is None else f"scenario file {library}"
+    gains = (f"[{name}.controller]" if params is None and "controller" in e
+             else f"[{name}] with the given params" if params is not None
+             else f"[{name}] (the plant's gains)")
+    check_accel_bound(prm, f"{where}: {gains}")
     try:
         traj = _trajectory(e, prm)
+    except AssumptionViolation as exc:
+        raise AssumptionViolation(f"{where}: {gains}: {exc}") from None
     except ScenarioError:
         raise
     except ParameterError as exc:
-        where = "the library" if library is None else f"scenario file {library}"
         raise ScenarioError(f"{where}: [{name}] trajectory {e['trajectory']!r} "
                             f"(trajectory_args, gains): {exc}") from None
+    traj.check_controller(prm, f"{where}: {gains}")  # with M_i when k_i > 0
     return Scenario(name, e["description"], traj, prm, float(e["t_final"]),
                     plant, initial, noise, h0,
                     initial_state_description=e.get("initial_description", ""),

@@ -128,6 +128,48 @@ def _fill_yaw(out: np.ndarray, psi: Any, dpsi: Any, ddpsi: Any, cos: _Fn, sin: _
 
 
 # --------------------------------------------------------------------------- base class
+def _bound_terms(params) -> tuple[str, str]:
+    """The sum in ``g - sqrt(3)(...)`` of :attr:`ControllerParams.accel_bound` and its values."""
+    integral = params.k_i > 0.0
+    terms = "M_p + M_v + M_i" if integral else "M_p + M_v"
+    vals = (f"M_p = {params.M_p:g}, M_v = {params.M_v:g}"
+            + (f", M_i = {params.M_i:g}" if integral else "") + f", g = {params.g:g}")
+    return terms, vals
+
+
+def check_accel_bound(params, source: str = "") -> float:
+    """The controller's Assumption-1 bound, refused when no reference can satisfy eq (9).
+
+    Parameters
+    ----------
+    params : ControllerParams
+        The controller's parameters.
+    source : str
+        Where they came from, put in front of the message; empty: nothing.
+
+    Returns
+    -------
+    float
+        :attr:`ControllerParams.accel_bound <mrpquad_ctrl.params.ControllerParams.accel_bound>`
+        (m/s^2), > 0.
+
+    Raises
+    ------
+    AssumptionViolation
+        The bound is <= 0 (not even hover satisfies eq 9): the message names the source, the
+        saturation levels and the largest sum allowed.
+    """
+    bound = float(params.accel_bound)
+    if not bound > 0.0:
+        terms, vals = _bound_terms(params)
+        pre = f"{source}: " if source else ""
+        raise AssumptionViolation(
+            f"{pre}Assumption 1, eq (9) holds for no reference, not even hover: g - sqrt(3)"
+            f"({terms}) = {bound:.4g} m/s^2 <= 0 ({vals}); allowed: {terms} < g / sqrt(3) = "
+            f"{params.g / math.sqrt(3.0):.4g} m/s^2")
+    return bound
+
+
 class Trajectory(ABC):
     """Reference trajectory r(t) of eq (7), extended to snap and ``dwr`` (eq 8).
 
@@ -321,6 +363,41 @@ class Trajectory(ABC):
                 f"Assumption 1: e3' R_r(t) e3 = {c:.4g} < 0 at t = {tc:.4g} s "
                 f"(trajectory {self.name!r})"
             )
+
+    def check_controller(self, params, source: str = "") -> None:
+        """Check Assumption 1 against a controller's whole bound (:attr:`ControllerParams.
+        accel_bound <mrpquad_ctrl.params.ControllerParams.accel_bound>`).
+
+        As :meth:`check_assumption1`, with the bound the running controller uses:
+        ``g - sqrt(3) (M_p + M_v)``, and ``+ M_i`` in the sum with integral action
+        (``k_i > 0``, D11). A bound <= 0 is refused first: no reference, not even hover,
+        satisfies eq (9) then.
+
+        Parameters
+        ----------
+        params : ControllerParams
+            The controller's parameters.
+        source : str
+            Where the parameters came from, put in front of the message (e.g.
+            ``"scenario file my.toml: [s.controller]"``); empty: nothing.
+
+        Raises
+        ------
+        AssumptionViolation
+            Naming the source, the violated bound and its numbers.
+        """
+        pre = f"{source}: " if source else ""
+        bound = check_accel_bound(params, source)
+        terms, vals = _bound_terms(params)
+        amax = self.max_accel()
+        if not amax < bound:
+            raise AssumptionViolation(
+                f"{pre}Assumption 1, eq (9): sup||p_d''|| = {amax:.4g} m/s^2 >= "
+                f"g - sqrt(3)({terms}) = {bound:.4g} m/s^2 (trajectory {self.name!r}, {vals})")
+        c, tc = self.min_tilt_cosine()
+        if c < -_TILT_TOL:
+            raise AssumptionViolation(f"{pre}Assumption 1: e3' R_r(t) e3 = {c:.4g} < 0 at "
+                                      f"t = {tc:.4g} s (trajectory {self.name!r})")
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in getattr(self, "_params", {}).items())

@@ -69,12 +69,25 @@ static int check_inertia(const MrpqData *d, char *msg, size_t len) {
     return 0;
 }
 
-/* Assumption 1, eq (9), of the internal reference (mrpquad_ctrl.trajectory). */
+/* Assumption 1, eq (9): the bound ControllerParams.accel_bound (M_i in the sum when k_i > 0,
+ * D11) must be > 0 for any reference, the external one included (mrpquad_ctrl.trajectory.
+ * check_accel_bound); the internal reference must stay below it (Trajectory.check_controller). */
 static int check_reference(const MrpqData *d, char *msg, size_t len) {
     const int ref = d->integer[VR_reference];
-    const double bound = d->real[VR_g] - sqrt(3.0) * (d->real[VR_M_p] + d->real[VR_M_v]);
+    const int integral = d->real[VR_k_i] > 0.0;
+    const double bound = d->real[VR_g] - sqrt(3.0) * (d->real[VR_M_p] + d->real[VR_M_v]
+                                                      + (integral ? d->real[VR_M_i] : 0.0));
+    const char *terms = integral ? "M_p + M_v + M_i" : "M_p + M_v";
     double amax;
     int vr;
+    if (!(bound > 0.0)) {
+        snprintf(msg, len, "Assumption 1, eq (9) holds for no reference, not even hover: "
+                 "g - sqrt(3)(%s) = %.4g m/s^2 <= 0 (M_p = %g, M_v = %g, M_i = %g, k_i = %g, "
+                 "g = %g); allowed: %s < g / sqrt(3) = %.4g m/s^2", terms, bound,
+                 d->real[VR_M_p], d->real[VR_M_v], d->real[VR_M_i], d->real[VR_k_i],
+                 d->real[VR_g], terms, d->real[VR_g] / sqrt(3.0));
+        return 1;
+    }
     if (ref == MRPQ_REFERENCE_EXTERNAL) return 0;
     if (ref == MRPQ_REFERENCE_HOVER) {
         for (vr = VR_hover_x; vr <= VR_hover_yaw; vr++) {
@@ -88,8 +101,8 @@ static int check_reference(const MrpqData *d, char *msg, size_t len) {
     amax = ref == MRPQ_REFERENCE_PAPER ? MRPQ_PAPER_MAX_ACCEL : 0.0;
     if (!(amax < bound)) {
         snprintf(msg, len, "reference: Assumption 1, eq (9): sup||p_d''|| = %.4g m/s^2 >= "
-                 "g - sqrt(3)(M_p + M_v) = %.4g m/s^2 (internal reference %s, M_p = %g, "
-                 "M_v = %g, g = %g)", amax, bound,
+                 "g - sqrt(3)(%s) = %.4g m/s^2 (internal reference %s, M_p = %g, "
+                 "M_v = %g, g = %g)", amax, terms, bound,
                  ref == MRPQ_REFERENCE_PAPER ? "paper" : "hover", d->real[VR_M_p],
                  d->real[VR_M_v], d->real[VR_g]);
         return 1;
