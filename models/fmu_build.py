@@ -88,7 +88,8 @@ GLUE_HEADERS = ("fmi_model.h", "fmi_glue.h")
 #: C translation units of the FMU, in build order.
 SOURCE_FILES = ("quadrotor_model.c", "fmi2_glue.c")
 #: Headers shipped with the sources (the FMI 2.0 standard headers come from the importer).
-HEADER_FILES = ("quadrotor_model.h", "config.h", "plant_binding.h", *GLUE_HEADERS)
+HEADER_FILES = ("quadrotor_model.h", "config.h", "param_ranges.h", "plant_binding.h",
+                *GLUE_HEADERS)
 #: Compiler flags. ``-ffp-contract=off`` and no ``-ffast-math`` keep the floating-point results
 #: equal to the Python/numba reference; ``-fvisibility=hidden`` exports only the fmi2 functions.
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared",

@@ -64,7 +64,8 @@ SOURCE_FILES = ("quadrotor_model.c", "realistic_model.c", "fmi2_glue.c")
 _FILES = {"quadrotor_model.c": PLANT_FMU_DIR, "quadrotor_model.h": PLANT_FMU_DIR,
           "plant_binding.h": PLANT_FMU_DIR, "fmi2_glue.c": FMI_GLUE_DIR,
           **{h: FMI_GLUE_DIR for h in GLUE_HEADERS}, "realistic_model.c": REALISTIC_FMU_DIR,
-          "realistic_model.h": REALISTIC_FMU_DIR, "config.h": REALISTIC_FMU_DIR}
+          "realistic_model.h": REALISTIC_FMU_DIR, "config.h": REALISTIC_FMU_DIR,
+          "param_ranges.h": REALISTIC_FMU_DIR}
 
 
 def _variables() -> list[dict]:

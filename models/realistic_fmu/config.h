@@ -140,6 +140,7 @@ static void model_computed(const double x[N_STATES], const ModelParams *P,
     quad_output_q(x, y);
 }
 
+#include "param_ranges.h" /* generated: python -m mrpquad_models.fmu_ranges */
 #include "plant_binding.h"
 
 #endif
