@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         from .linearize_along import run_along
 
         return run_along(args)
-    for name, default in (("horizon", None), ("substeps", 10), ("margin_points", 50),
+    for name, default in (("horizon", None), ("substeps", 10), ("margin_points", None),
                           ("along_arg", None), ("save_transitions", False)):
         if getattr(args, name, default) != default:
             raise LinearizeInputError(f"--{name.replace('_', '-')} belongs to the analysis "

@@ -34,6 +34,19 @@ def _refuse_hover_options(args: argparse.Namespace) -> None:
                                       f"reference is analysed)")
 
 
+#: Samples of the frozen-time margins without ``--margin-points`` (every sample of a shorter
+#: run).
+DEFAULT_MARGIN_POINTS = 50
+
+
+def _check_margin_points(points: int, samples: int, run: str, dt: float) -> None:
+    """``--margin-points`` may not exceed the samples of the run it is spread over."""
+    if points > samples:
+        raise LinearizeInputError(f"--margin-points {points} is more than the {samples} "
+                                  f"samples of the run ({run} at --dt {dt:g} s); allowed: 1 .. "
+                                  f"{samples}")
+
+
 def _trajectory_args(items: list[str] | None) -> dict:
     """``--along-arg NAME=VALUE`` values as a dict of finite numbers."""
     out = {}
@@ -84,9 +97,12 @@ def run_along(args: argparse.Namespace) -> int:
                                       f"samples of --dt {dt:g} s")
     if not 1 <= args.substeps <= 10_000:
         raise LinearizeInputError(f"--substeps must be in 1 .. 10000, got {args.substeps}")
-    if not 1 <= args.margin_points <= 100_000:
-        raise LinearizeInputError(f"--margin-points must be in 1 .. 100000, got "
-                                  f"{args.margin_points}")
+    points = args.margin_points
+    if points is not None:
+        if points < 1:
+            raise LinearizeInputError(f"--margin-points must be >= 1, got {points}")
+        if horizon is not None:  # the run's samples are known before it is computed
+            _check_margin_points(points, round(horizon / dt), f"--horizon {horizon:g} s", dt)
     vehicle = getattr(args, "vehicle", None)
     if args.gains is not None and vehicle is None:
         raise LinearizeInputError(f"--gains {args.gains} picks a vehicle preset's gains; it "
@@ -103,8 +119,10 @@ def run_along(args: argparse.Namespace) -> int:
     gains = args.gains or ("vehicle" if vehicle is not None else "paper")
     lin = linearize_along(args.along, None, dt, args.substeps, vehicle, gains=gains,
                           trajectory_args=targs, t_final=horizon, progress=say)
+    if points is not None and horizon is None:
+        _check_margin_points(points, lin.t.size, f"one period, {lin.period:g} s", dt)
     say("frozen-time margins")
-    ma = margins_along(lin, args.margin_points)
+    ma = margins_along(lin, DEFAULT_MARGIN_POINTS if points is None else points)
     try:
         with staged_folder(out, "linearize") as tmp:
             files = write_along_report(lin, ma, tmp, gains, figures=not args.no_figures,

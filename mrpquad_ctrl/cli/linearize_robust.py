@@ -12,7 +12,7 @@ from ..errors import LinearizeInputError
 from ..progress import compile_note, progress_bar, wants_progress
 from .output import check_destination, staged_folder
 
-__all__ = ["run_robust"]
+__all__ = ["robust_estimate", "run_robust"]
 
 
 def _range(opt: str, v):
@@ -75,6 +75,58 @@ def _spec(path) -> dict:
     return out
 
 
+#: Measured wall time of one grid point on one core (s; ``benchmarks``-style timing of
+#: ``robust_grid(..., workers=1)``, right within a factor of about 2-3 on a loaded machine):
+#: at hover, per rigid-body / realistic-plant point; along a periodic reference, per sample
+#: of the run a point simulates (the settling time, 30 s, and one period, at ``--dt``).
+_HOVER_POINT_S = {"rigid": 0.21, "realistic": 1.05}
+_ALONG_SAMPLE_S = {"rigid": 1.3e-3, "realistic": 2.6e-3}
+_ALONG_SETTLE_S = 30.0
+
+
+def robust_estimate(points: int, realistic: bool, workers: int, dt: float,
+                    period: float | None = None) -> float:
+    """Up-front estimate of the wall time of a robust grid (s).
+
+    Parameters
+    ----------
+    points : int
+        Grid points.
+    realistic : bool
+        Whether the plant is a vehicle's realistic plant (rotor lag, mixer).
+    workers : int
+        Processes running points at the same time.
+    dt : float
+        Sample period (s).
+    period : float, optional
+        The reference's period (s) with ``--along``; None at hover.
+
+    Returns
+    -------
+    float
+        Seconds (measured costs per point; right within a factor of about 2-3).
+    """
+    kind = "realistic" if realistic else "rigid"
+    if period is None:
+        per_point = _HOVER_POINT_S[kind]
+    else:
+        per_point = _ALONG_SAMPLE_S[kind] * (_ALONG_SETTLE_S + period) / dt
+    return points * per_point / max(1, min(workers, points))
+
+
+def _check_time(points: int, realistic: bool, workers: int, dt: float,
+                period: float | None) -> None:
+    from .sweep import MAX_HOURS, _human_time
+
+    seconds = robust_estimate(points, realistic, workers, dt, period)
+    if seconds > MAX_HOURS * 3600:
+        where = "at hover" if period is None else f"along a {period:g} s period"
+        raise LinearizeInputError(
+            f"the robust grid of {points} points {where} on {workers} core(s) would take "
+            f"about {_human_time(seconds)}, more than the {MAX_HOURS:g} h limit; use fewer "
+            f"points per axis (or more --workers)")
+
+
 def _markdown(d: dict, figure: str | None) -> str:
     w = d["worst"]
     lines = [f"# Robust stability of the sampled loop ({d['reference']})", "",
@@ -119,7 +171,7 @@ def run_robust(args: argparse.Namespace) -> int:
         equilibrium), or the output cannot be written. Bad input raises a
         :class:`~mrpquad_ctrl.errors.MRPQuadError` (exit code 2).
     """
-    from ..analysis.robust import robust_grid
+    from ..analysis.robust import MAX_GRID_POINTS, robust_grid
 
     kw = {"mass_ratio": _range("--mass-range", args.mass_range) or 1.0,
           "inertia_ratio": _range("--inertia-range", args.inertia_range) or 1.0,
@@ -149,6 +201,14 @@ def run_robust(args: argparse.Namespace) -> int:
         v = kw[k]
         n *= v[2] if isinstance(v, tuple) else 1
     n *= len(set(kw["delay"]))
+    if n <= MAX_GRID_POINTS:  # a larger grid: refused by robust_grid, naming its size
+        import os
+
+        from .checks import finite_number
+
+        dt = finite_number("--dt", args.dt, True, LinearizeInputError)
+        workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+        _check_time(n, vehicle is not None, workers, dt, None if traj is None else traj.period)
     with progress_bar(n, "robust grid", unit="points", enabled=show) as upd:
         grid = robust_grid(None, vehicle, gains=args.gains or "vehicle", trajectory=traj,
                            dt=args.dt, workers=args.workers, progress=upd, **kw)

@@ -293,9 +293,10 @@ def _add_linearize(sub) -> None:
                         "reference)")
     p.add_argument("--substeps", type=int, default=10, metavar="N",
                    help="with --along: plant RK4 steps per sample (default: 10)")
-    p.add_argument("--margin-points", type=int, default=50, metavar="N",
+    p.add_argument("--margin-points", type=int, default=None, metavar="N",
                    help="with --along: samples at which the frozen-time margins are "
-                        "evaluated, spread over the run (default: 50)")
+                        "evaluated, spread over the run, at most the run's samples "
+                        "(default: 50, or every sample of a shorter run)")
     p.add_argument("--save-transitions", action="store_true",
                    help="with --along: also write transitions.npz, the closed-loop "
                         "state-transition matrix of every sample and the plant / controller "
