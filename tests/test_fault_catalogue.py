@@ -177,6 +177,9 @@ def _vehicle(tmp_path, old: str, new: str) -> Path:
                                                    "speed_max = 500"]),
     ("inertia = [[1.43e-5", "inertia = [[1.43e+5", ["inertia (principal moment)",
                                                     "[1e-09, 1000]"]),
+    ("speed_max = 2500.0 ", "speed_max = 9000.0 ", ["thrust-to-weight",
+                                                    "25.3 is above the plausible 20",
+                                                    "speed_max = 9000"]),
 ])
 def test_vehicle_schema_errors_name_key_value_and_range(tmp_path, old, new, needles):
     path = _vehicle(tmp_path, old, new)
@@ -381,12 +384,13 @@ def test_wrong_types_raise_type_error_naming_the_expected_type(call, needle):
 
 
 # ---------------------------------------------------------------- 7. FMUs through fmpy
-_PROBE = textwrap.dedent("""
+#: An FMU instantiated with a capturing logger and in initialization mode (argv[1]: the FMU).
+_PROBE_START = textwrap.dedent("""
     import json, sys
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from tests.fmu_child import capturing_callbacks, status
-    path, case = sys.argv[1], sys.argv[2]
+    path = sys.argv[1]
     md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
@@ -395,6 +399,9 @@ _PROBE = textwrap.dedent("""
     f.instantiate(callbacks=cb, loggingOn=True)
     f.setupExperiment(startTime=0.0)
     f.enterInitializationMode()
+""")
+_PROBE = _PROBE_START + textwrap.dedent("""
+    case = sys.argv[2]
     f.exitInitializationMode()
     out = {}
     if case == "exit_twice":
@@ -530,18 +537,23 @@ def test_c_fmus_share_the_strict_glue(fmus):
             assert zf.read("sources/fmi2_glue.c") == glue, path
 
 
-def test_native_fmi3_do_step_only_forward(fmus):
+def _fmi3_in_initialization(path: Path):
+    """An FMI 3 instance in initialization mode, its value references and its log."""
     from fmpy import extract, read_model_description
     from fmpy.fmi3 import FMU3Slave
 
-    path = str(fmus["n3"])
-    md = read_model_description(path)
-    f = FMU3Slave(guid=md.instantiationToken, unzipDirectory=extract(path),
+    md = read_model_description(str(path))
+    f = FMU3Slave(guid=md.instantiationToken, unzipDirectory=extract(str(path)),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="n3")
     log = []
     f.instantiate(loggingOn=True, logMessage=lambda env, status, cat, msg: log.append(
         (int(status), msg.decode() if isinstance(msg, bytes) else str(msg))))
     f.enterInitializationMode(startTime=0.0)
+    return f, {v.name: v.valueReference for v in md.modelVariables}, log
+
+
+def test_native_fmi3_do_step_only_forward(fmus):
+    f, _, log = _fmi3_in_initialization(fmus["n3"])
     f.exitInitializationMode()
     f.doStep(0.0, 0.01)
     from fmpy.fmi1 import FMICallException
@@ -632,6 +644,14 @@ def _scenario_file(tmp_path, top: str = "", pos: str = "[0.0, 0.0, 1.0]", extra:
      ["[s.initial] position", "each within +-1e+06"]),
     ({"extra": "[s.controller]\nk_p = nan\n"}, ["[s.controller] k_p must be finite"]),
     ({"extra": "[s.controller]\nm = 5.0\n"}, ["[s.controller]: unknown key 'm'"]),
+    # round 3: a clamp that never binds; Assumption 1 without the file and table's name
+    ({"top": "thrust_max = 1e300\n"}, ["[s] thrust_max must be a number in [4.513, 90.25] N",
+                                       "plausible 20", "got 1e+300"]),
+    ({"extra": "[s.controller]\nM_p = 100.0\nM_v = 100.0\n"},
+     ["sc.toml: [s.controller]: Assumption 1, eq (9) holds for no reference",
+      "g - sqrt(3)(M_p + M_v) = -336.6 m/s^2 <= 0", "M_p + M_v < g / sqrt(3) = 5.664"]),
+    ({"extra": "[s.controller]\nk_i = 1.0\nM_i = 4.0\n"},
+     ["sc.toml: [s.controller]: Assumption 1", "g - sqrt(3)(M_p + M_v + M_i) = -0.5823"]),
 ])
 def test_scenario_file_nonsense_is_refused(tmp_path, capsys, kw, needles):
     from mrpquad_ctrl.cli import main
@@ -781,3 +801,164 @@ def test_controllers_with_a_stray_comma_are_refused(tmp_path, capsys, value):
                str(tmp_path / "o")])
     assert rc == 2 and "an empty name" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------- round 3: borderline acceptances
+def test_thrust_limits_beyond_a_plausible_thrust_to_weight():
+    """``thrust_limits=(0, 1e300)``: a clamp that never binds was accepted."""
+    from mrpquad_ctrl.campaigns.batch import simulate_batch
+
+    x13 = mq.initial_state(p=(0.0, 0.0, 1.0))[None]
+    with pytest.raises(ParameterError, match=r"T_hi = 1e\+300 N is more than 20 times the "
+                                             r"plant's weight m g = 4.513 N"):
+        simulate_batch(x13, Hover(), t_final=0.02, thrust_limits=(0.0, 1e300))
+    from mrpquad_ctrl.campaigns.batch import _thrust_limits
+
+    assert _thrust_limits((0.0, 20 * 4.5), 4.5) == (0.0, 90.0)  # at the bound: accepted
+
+
+def test_rotorcraft_params_take_the_vehicle_files_ranges():
+    from mrpquad_models.realistic import RotorcraftParams
+
+    for kw, needle in [({"mass": 1e300}, ("mass = 1e+300 kg is outside the plausible range "
+                                          "[0.001, 1000] kg")),
+                       ({"omega_max": 1e7}, ("omega_max = 1e+07 rad/s is outside the "
+                                             "plausible range [1, 100000] rad/s")),
+                       ({"J": [1e5, 1.0, 1.0]}, "J (principal moment) = 100000 kg m^2"),
+                       ({"c_D": (0.0, 0.0, 50.0)}, "c_D = 50 N/(m/s)^2")]:
+        with pytest.raises(ParameterError) as exc:
+            RotorcraftParams.ardrone2(**kw)
+        assert needle in str(exc.value) and "RotorcraftParams" in str(exc.value)
+    assert RotorcraftParams.ardrone2(mass=1000.0).mass == 1000.0  # the range is inclusive
+
+
+def test_closed_loop_iosys_counts_the_integral_bound():
+    """The Assumption-1 check of closed_loop_iosys left out M_i (HybridController counts it)."""
+    from mrpquad_ctrl.errors import AssumptionViolation
+
+    prm = mq.ControllerParams(k_i=1.0, M_i=4.0)  # 9.81 - sqrt(3) (1 + 1 + 4) < 0
+    assert prm.accel_bound < 0
+    with pytest.raises(AssumptionViolation, match=r"closed_loop_iosys: params: Assumption 1, "
+                                                  r"eq \(9\) holds for no reference.*M_i = 4"):
+        mq.closed_loop_iosys(Hover(), prm)
+    mq.closed_loop_iosys(Hover(), prm.replace(k_i=0.0))  # M_i unused without k_i: fine
+
+
+def test_margin_points_beyond_the_run(tmp_path, capsys):
+    """``--margin-points 100000`` on a 50-sample horizon was accepted (clipped silently)."""
+    from mrpquad_ctrl.cli import main
+
+    rc = main(["-q", "linearize", "--along", "hover", "--horizon", "0.5", "--margin-points",
+               "100000", "--out", str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err),
+             "--margin-points 100000 is more than the 50 samples of the run (--horizon 0.5 s "
+             "at --dt 0.01 s); allowed: 1 .. 50")
+    assert not (tmp_path / "o").exists()
+
+
+def test_robust_grid_that_would_take_days_is_refused_at_once(tmp_path, capsys):
+    """Within the point limit but along a reference: the estimate is in the message."""
+    from mrpquad_ctrl.cli import main
+
+    t0 = time.perf_counter()
+    rc = main(["-q", "linearize", "--robust", "--along", "figure8", "--mass-range", "0.5", "2",
+               "100", "--inertia-range", "0.5", "2", "1000", "--workers", "1", "--out",
+               str(tmp_path / "o")])
+    _refused(subprocess.CompletedProcess([], rc, "", capsys.readouterr().err),
+             "the robust grid of 100000 points along a 12 s period on 1 core(s) would take "
+             "about", "days, more than the 24 h limit")
+    assert time.perf_counter() - t0 < 60
+    assert not (tmp_path / "o").exists()
+
+
+_INIT_PROBE = _PROBE_START + textwrap.dedent("""
+    values = json.loads(sys.argv[2])
+    out = {"set": [status(f.setReal, [vr[k]], [v]) for k, v in values.items()]}
+    out["status"] = status(f.exitInitializationMode)
+    print(json.dumps({**out, "log": log}))
+""")
+
+
+def _init_probe(path: Path, values: dict) -> dict:
+    proc = subprocess.run([sys.executable, "-c", _INIT_PROBE, str(path), json.dumps(values)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("which", ["plant", "realistic"])
+@pytest.mark.parametrize("values, needle", [
+    ({"m": 1e300}, "parameter m = 1e+300 kg is outside its plausible range [0.001, 1000] kg"),
+    ({"p0[1]": 1e300}, ("parameter p0[1] = 1e+300 m (initial state) is outside its range "
+                        "[-1e+06, 1e+06] m")),
+    ({"Jzz": 1e5}, "parameter Jzz = 100000 kg m^2 is outside its plausible range [1e-09, 1000]"),
+])
+def test_plant_fmu_parameters_outside_the_vehicle_ranges(fmus, which, values, needle):
+    """Both plant FMUs initialised with m = 1e300 or p0 = 1e300 and returned fmi2OK."""
+    res = _init_probe(fmus[which], values)
+    assert res["set"] == [0] * len(values)
+    assert res["status"] == 3, res
+    assert _logged(res, needle, 3), res["log"]
+
+
+def test_realistic_fmu_rotor_ranges(fmus):
+    for values, needle in [({"k_eta": 1.0}, ("parameter k_eta = 1 N/(rad/s)^2 is outside its "
+                                             "plausible range [1e-12, 0.1]")),
+                           ({"omega0[2]": 1e6}, ("parameter omega0[2] = 1e+06 rad/s (initial "
+                                                 "state) is outside its range [0, 100000]"))]:
+        res = _init_probe(fmus["realistic"], values)
+        assert res["status"] == 3 and _logged(res, needle, 3), res
+    assert _init_probe(fmus["realistic"], {"m": 0.5, "omega0[1]": 400.0})["status"] == 0
+
+
+def test_plant_fmu_ranges_are_generated_from_the_vehicle_table(tmp_path):
+    """param_ranges.h of both plants is what mrpquad_models.fmu_ranges renders from
+    mrpquad_ctrl.vehicles.RANGES, and its parameter order is the model descriptions'."""
+    from fmpy import read_model_description
+
+    from mrpquad_ctrl.vehicles import RANGES
+    from mrpquad_models import fmu_build, fmu_ranges, realistic_fmu_build
+
+    assert fmu_ranges.stale_headers() == []
+    assert fmu_ranges.param_ranges("m")[:2] == RANGES["mass"]
+    assert fmu_ranges.param_ranges("omega_max")[:2] == RANGES["speed_max"]
+    xml = tmp_path / "modelDescription.xml"
+    xml.write_text(fmu_build.render_model_description(), encoding="utf-8")
+    md_names = {"plant_fmu": [v.name for v in sorted(read_model_description(
+        str(xml)).modelVariables, key=lambda v: v.valueReference)
+        if v.causality == "parameter"],
+        "realistic_fmu": [v["name"] for v in realistic_fmu_build.VARIABLES
+                          if v["causality"] == "parameter"]}
+    for fmu, names in fmu_ranges.PLANT_PARAMS.items():
+        assert tuple(md_names[fmu][:len(names)]) == names, fmu
+        assert md_names[fmu][len(names)].startswith("p0"), fmu  # then the initial state
+
+
+@pytest.mark.parametrize("which, expected", [("n2", 3), ("py", 4)])
+@pytest.mark.parametrize("values, needle", [
+    ({"M_p": 100.0, "M_v": 100.0}, "g - sqrt(3)(M_p + M_v) = -336.6 m/s^2 <= 0"),
+    ({"k_i": 1.0, "M_i": 4.0}, "g - sqrt(3)(M_p + M_v + M_i) = -0.5823 m/s^2 <= 0"),
+])
+def test_controller_fmu_refuses_saturation_levels_without_a_feasible_reference(
+        fmus, which, expected, values, needle):
+    """M_p = M_v = 100 (no reference satisfies eq 9, not even hover) initialised with the
+    default external reference; pythonfmu turns the refusal into fmi2Fatal."""
+    res = _init_probe(fmus[which], values)
+    assert res["status"] == expected, res
+    assert _logged(res, "Assumption 1, eq (9) holds for no reference", 3), res["log"]
+    assert _logged(res, needle, 3), res["log"]
+
+
+def test_native_fmi3_controller_refuses_saturation_levels_without_a_feasible_reference(fmus):
+    from fmpy.fmi1 import FMICallException
+
+    f, vr, log = _fmi3_in_initialization(fmus["n3"])
+    f.setFloat64([vr["M_p"], vr["M_v"]], [100.0, 100.0])
+    with pytest.raises(FMICallException) as exc:
+        f.exitInitializationMode()
+    assert exc.value.status == 3
+    assert any("holds for no reference" in m for _, m in log), log
+    f.setFloat64([vr["M_p"], vr["M_v"]], [1.0, 1.0])
+    f.exitInitializationMode()  # corrected: usable
+    f.terminate()
+    f.freeInstance()

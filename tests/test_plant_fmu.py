@@ -124,8 +124,8 @@ def test_fmu_contents_source_and_no_stray_files(plant_fmu):
         f"binaries/{fmpy.platform}/QuadrotorPlant{fmpy.sharedLibraryExtension}",
         "sources/buildDescription.xml",
         "sources/quadrotor_model.c", "sources/quadrotor_model.h", "sources/fmi2_glue.c",
-        "sources/config.h", "sources/plant_binding.h", "sources/fmi_glue.h",
-        "sources/fmi_model.h"}
+        "sources/config.h", "sources/param_ranges.h", "sources/plant_binding.h",
+        "sources/fmi_glue.h", "sources/fmi_model.h"}
     from fmpy.model_description import read_build_description
 
     (bc,) = read_build_description(str(plant_fmu), validate=True)

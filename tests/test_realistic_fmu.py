@@ -83,8 +83,9 @@ def test_validate_and_contents(fmu, md):
                      f"binaries/{fmpy.platform}/RealisticPlant{fmpy.sharedLibraryExtension}",
                      *[f"sources/{f}" for f in ("quadrotor_model.c", "quadrotor_model.h",
                                                 "realistic_model.c", "realistic_model.h",
-                                                "fmi2_glue.c", "config.h", "plant_binding.h",
-                                                "fmi_glue.h", "fmi_model.h")]}
+                                                "fmi2_glue.c", "config.h", "param_ranges.h",
+                                                "plant_binding.h", "fmi_glue.h",
+                                                "fmi_model.h")]}
     outputs = [u.variable.name for u in md.outputs]
     assert outputs == ["p[1]", "p[2]", "p[3]", "v[1]", "v[2]", "v[3]", "q[1]", "q[2]", "q[3]",
                        "q[4]", "w[1]", "w[2]", "w[3]"]
