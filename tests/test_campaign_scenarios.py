@@ -486,8 +486,8 @@ def test_vehicle_file_mixer_priority(tmp_path):
     value outside the two is refused with the key and the allowed values."""
     from importlib import resources
 
-    from mrpquad_models.realistic import RotorcraftParams
     from mrpquad_ctrl.vehicles import load_vehicle
+    from mrpquad_models.realistic import RotorcraftParams
 
     text = (resources.files("mrpquad_ctrl") / "vehicle_data" / "crazyflie.toml").read_text()
     assert "mixer_priority" not in text
