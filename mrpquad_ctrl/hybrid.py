@@ -44,6 +44,7 @@ from .law import (
 )
 from .params import JUMP_RULES, PARAM_LAYOUT, ControllerParams
 from .signals import REF_SLICE, STATE_SLICE
+from .trajectory import check_accel_bound
 
 _TH = LAW_SLICE["theta_err"]
 _V2 = LAW_SLICE["V2"].start
@@ -849,7 +850,9 @@ class HybridController:
     M_v)``, eq 9, and ``e3' R_r e3 >= 0``); the first violation raises an
     :class:`~mrpquad_ctrl.errors.AssumptionWarning` (``warnings.warn``, once per controller,
     see :attr:`assumption_warned`); the law is still evaluated. To check a whole reference
-    beforehand use :func:`mrpquad_ctrl.flat.check_reference`.
+    beforehand use :func:`mrpquad_ctrl.flat.check_reference`. Parameters for which no
+    reference at all satisfies eq (9) (``accel_bound <= 0``, e.g. ``M_p = M_v = 100``) are
+    refused at construction with an :class:`~mrpquad_ctrl.errors.AssumptionViolation`.
 
     Parameters
     ----------
@@ -883,6 +886,8 @@ class HybridController:
                                      f"got {type(params).__name__}")
         rule = params.jump_rule if jump_rule is None else jump_rule
         _check_rule(rule)
+        if self.checks_assumption1:  # no reference can satisfy eq (9): refuse now, not per sample
+            check_accel_bound(params, "HybridController params")
         if mrp_set is not None and (isinstance(mrp_set, bool) or mrp_set not in (1, -1)):
             raise ParameterError(f"mrp_set must be None (shortest set), +1 or -1, "
                                  f"got {mrp_set!r}")

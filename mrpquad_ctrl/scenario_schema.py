@@ -175,6 +175,16 @@ def _thrust_max(_key: str, v) -> None:
         return
     if v not in presets:
         raise _Bad(text)
+    from .params import ControllerParams
+    from .vehicles import load_vehicle
+
+    weight = ControllerParams().m * ControllerParams().g
+    t_max = load_vehicle(v).max_thrust
+    if t_max < weight:
+        others = [p for p in presets if load_vehicle(p).max_thrust >= weight]
+        raise _Bad(f"a preset whose rotors carry the rigid body (m g = {weight:.4g} N); "
+                   f"{v!r} gives {t_max:.4g} N, below its weight: "
+                   + (", ".join(others) or "none") + ", or a number (N)")
 
 
 #: Keys of a scenario table: checker and whether the key is required.

@@ -412,7 +412,7 @@ def thrust_limits(thrust_max: float | str | None) -> tuple[float, float] | None:
         v = load_vehicle(thrust_max)
         if not _has_rotor_model(v):
             raise ScenarioError(f"thrust_max: vehicle {thrust_max!r} has no rotor limit")
-        return 0.0, float(len(v.rotor_positions) * v.k_eta * v.speed_max ** 2)
+        return 0.0, float(v.max_thrust)
     return 0.0, float(thrust_max)
 
 

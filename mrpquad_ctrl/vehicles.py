@@ -235,6 +235,12 @@ class Vehicle:
         return np.array(self.inertia)
 
     @property
+    def max_thrust(self) -> float:
+        """Total thrust of the rotors at full speed, ``n k_eta speed_max^2`` (N; inf for
+        ideal actuators)."""
+        return len(self.rotor_positions) * self.k_eta * self.speed_max ** 2
+
+    @property
     def hover_speed(self) -> float:
         """Rotor speed (rad/s) at which the four rotors carry the weight (g = 9.81)."""
         return math.sqrt(self.mass * 9.81 / (len(self.rotor_positions) * self.k_eta))

@@ -501,3 +501,14 @@ def test_vehicle_file_mixer_priority(tmp_path):
     with pytest.raises(mq.errors.ParameterError,
                        match=r"\[rotors\] mixer_priority must be one of"):
         load_vehicle(bad)
+
+
+def test_thrust_max_preset_below_the_rigid_bodys_weight_is_refused(tmp_path):
+    """thrust_max = "crazyflie" would clamp the 0.46 kg rigid body to the Crazyflie's 0.575 N,
+    below its weight 4.51 N: refused with both numbers and the presets that carry it."""
+    f = tmp_path / "cf.toml"
+    f.write_text(_GOOD.replace("thrust_max = 7.0", 'thrust_max = "crazyflie"'))
+    with pytest.raises(mq.errors.ScenarioError,
+                       match=r"thrust_max must be a preset whose rotors carry the rigid body "
+                             r"\(m g = 4\.513 N\); 'crazyflie' gives 0\.575 N.*ardrone2"):
+        get_scenario("a", library=f)

@@ -272,3 +272,15 @@ def test_realistic_plant_swaps_in_by_name_and_uses_its_compiled_stepper():
         np.testing.assert_array_equal(u.law.flat, res.law[k])
         x = step(t, x, np.r_[u.T, u.tau], DT)
     assert res.completed
+
+
+def test_levels_no_reference_can_satisfy_are_refused_at_construction():
+    """M_p = M_v = 100 leaves g - sqrt(3)(M_p + M_v) < 0: no reference, not even hover,
+    satisfies eq (9), so the controller is refused when built (not warned per sample); the
+    message names the source and the allowed sum. A feasible set of levels is accepted."""
+    from mrpquad_ctrl.errors import AssumptionViolation
+
+    with pytest.raises(AssumptionViolation, match=r"HybridController params: Assumption 1.*"
+                                                  r"allowed: M_p \+ M_v < g / sqrt\(3\)"):
+        HybridController(mq.ControllerParams(M_p=100.0, M_v=100.0))
+    assert HybridController(mq.ControllerParams(M_p=2.7, M_v=2.7)).params.M_p == 2.7
