@@ -24,7 +24,8 @@ Wherever R is needed, the state quaternion is used normalised: ``R e3`` is evalu
 column of ``R(q / |q|)``. So a slightly non-unit state quaternion still gives a rotation.
 
 Speed: :func:`quadrotor_rhs` and :func:`rk4_step` run numba kernels (``njit(cache=True)``) on
-plain floats and length-3/13 arrays; ``J^-1`` is precomputed once (in :class:`PlantParams`), never
+plain floats and length-3/13 arrays (the RK4 is :func:`mrpquad_models.rk4.rk4`, shared with the
+realistic plant); ``J^-1`` is precomputed once (in :class:`PlantParams`), never
 inside the kernel.
 
 The physical parameters are fixed when a plant is built and baked into the python-control
@@ -43,6 +44,8 @@ import numpy as np
 from numba import njit
 
 from mrpquad_ctrl.signals import INPUT_NAMES, N_STATE, STATE_NAMES
+
+from .rk4 import rk4
 
 __all__ = [
     "DEFAULT_G",
@@ -230,32 +233,19 @@ def _rhs_kernel(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm):  # pragma: no c
 
 
 @njit(cache=True)
+def _rhs_held(x, held, out):  # pragma: no cover - jit
+    """:func:`_rhs_into` in the form ``rhs(x, held, out)`` of :func:`mrpquad_models.rk4.rk4`,
+    ``held = (T, tau0, tau1, tau2, m, J, J_inv, g, k_norm)``."""
+    T, tau0, tau1, tau2, m, J, J_inv, g, k_norm = held
+    _rhs_into(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, out)
+
+
+@njit(cache=True)
 def _rk4_kernel(x, T, tau0, tau1, tau2, dt, substeps, m, J, J_inv, g,
                 k_norm):  # pragma: no cover - jit
-    """Classic RK4, inputs held, ``substeps`` steps of ``h = dt / substeps``."""
-    h = dt / substeps
-    h_half = 0.5 * h
-    h_sixth = h / 6.0
-    xs = x.copy()
-    xt = np.empty(13)
-    k1 = np.empty(13)
-    k2 = np.empty(13)
-    k3 = np.empty(13)
-    k4 = np.empty(13)
-    for _ in range(substeps):
-        _rhs_into(xs, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, k1)
-        for i in range(13):
-            xt[i] = xs[i] + h_half * k1[i]
-        _rhs_into(xt, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, k2)
-        for i in range(13):
-            xt[i] = xs[i] + h_half * k2[i]
-        _rhs_into(xt, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, k3)
-        for i in range(13):
-            xt[i] = xs[i] + h * k3[i]
-        _rhs_into(xt, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, k4)
-        for i in range(13):
-            xs[i] = xs[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return xs
+    """``substeps`` steps of the one RK4 (:func:`mrpquad_models.rk4.rk4`) of eq (6), inputs
+    held, ``h = dt / substeps``."""
+    return rk4(_rhs_held, x, (T, tau0, tau1, tau2, m, J, J_inv, g, k_norm), dt, substeps)
 
 
 @njit(cache=True)
@@ -360,19 +350,10 @@ def rk4_step(x, T, tau, dt, substeps, params: PlantParams) -> np.ndarray:
 
     Notes
     -----
-    Exact order of operations (a C implementation must copy it to reproduce results bit for
-    bit up to compiler contraction)::
-
-        h = dt / substeps;  h_half = 0.5 * h;  h_sixth = h / 6.0
-        repeat substeps times:
-            k1 = f(x)
-            xt[i] = x[i] + h_half * k1[i];   k2 = f(xt)
-            xt[i] = x[i] + h_half * k2[i];   k3 = f(xt)
-            xt[i] = x[i] + h * k3[i];        k4 = f(xt)
-            x[i]  = x[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-
-    where ``f`` is the right-hand side of :func:`quadrotor_rhs` (its kernel ``_rhs_into``
-    lists the per-component expressions in order).
+    The steps are those of :func:`mrpquad_models.rk4.rk4`, the one RK4 of the plant models
+    (its docstring gives the exact order of operations a C port copies), with ``f`` the
+    right-hand side of :func:`quadrotor_rhs` (its kernel ``_rhs_into`` lists the
+    per-component expressions in order).
     """
     if not isinstance(params, PlantParams):
         raise TypeError("params must be a PlantParams instance")

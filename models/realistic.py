@@ -52,7 +52,8 @@ n_w``, and/or from a seeded :class:`NoiseSchedule` looked up by time (for loops 
 :func:`mrpquad_ctrl.simulate_sampled` that drive only ``T, tau``).
 
 Speed: numba kernels (``njit(cache=True)``); :meth:`RealisticPlant.sampled_stepper` returns a
-compiled RK4 stepper (the mixer is evaluated once per held command).
+compiled RK4 stepper (the mixer is evaluated once per held command, then the one RK4 of the
+plant models, :func:`mrpquad_models.rk4.rk4`, the rigid body's too).
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ from .quadrotor import (
     _output_kernel,
     _rhs_into,
 )
+from .rk4 import rk4
 
 __all__ = [
     "MIXER_PRIORITIES",
@@ -568,36 +570,20 @@ def _rl_rhs_kernel(x, u, P, J, J_inv):  # pragma: no cover - jit
 
 
 @njit(cache=True)
+def _rl_rhs_held(x, held, out):  # pragma: no cover - jit
+    """:func:`_rl_rhs_into` in the form ``rhs(x, held, out)`` of
+    :func:`mrpquad_models.rk4.rk4`, ``held = (wcmd, wx, wy, wz, P, J, J_inv)``."""
+    wcmd, wx, wy, wz, P, J, J_inv = held
+    _rl_rhs_into(x, wcmd, wx, wy, wz, P, J, J_inv, out)
+
+
+@njit(cache=True)
 def _rl_rk4_kernel(x, u, dt, substeps, P, J, J_inv):  # pragma: no cover - jit
-    """Classic RK4 (order of operations of :func:`mrpquad_models.rk4_step`), ``u`` held."""
+    """``substeps`` steps of the one RK4 (:func:`mrpquad_models.rk4.rk4`) of the realistic
+    plant with ``u = (T, tau[0..2], wind[0..2])`` held: the mixer runs once per call."""
     wcmd = np.empty(4)
     _omega_cmd_into(u[0], u[1], u[2], u[3], P, wcmd)
-    wx = u[4]
-    wy = u[5]
-    wz = u[6]
-    h = dt / substeps
-    h_half = 0.5 * h
-    h_sixth = h / 6.0
-    xs = x.copy()
-    xt = np.empty(17)
-    k1 = np.empty(17)
-    k2 = np.empty(17)
-    k3 = np.empty(17)
-    k4 = np.empty(17)
-    for _ in range(substeps):
-        _rl_rhs_into(xs, wcmd, wx, wy, wz, P, J, J_inv, k1)
-        for i in range(17):
-            xt[i] = xs[i] + h_half * k1[i]
-        _rl_rhs_into(xt, wcmd, wx, wy, wz, P, J, J_inv, k2)
-        for i in range(17):
-            xt[i] = xs[i] + h_half * k2[i]
-        _rl_rhs_into(xt, wcmd, wx, wy, wz, P, J, J_inv, k3)
-        for i in range(17):
-            xt[i] = xs[i] + h * k3[i]
-        _rl_rhs_into(xt, wcmd, wx, wy, wz, P, J, J_inv, k4)
-        for i in range(17):
-            xs[i] = xs[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return xs
+    return rk4(_rl_rhs_held, x, (wcmd, u[4], u[5], u[6], P, J, J_inv), dt, substeps)
 
 
 @njit(cache=True)

@@ -7,7 +7,8 @@ noise, call the controller's compiled *step kernel* (for the MRP variants
 hold its ``T, tau`` and advance the plant by ``substeps`` RK4 steps of the plant's own kernel,
 imported, not copied: the rigid body's (:func:`mrpquad_models.quadrotor._rk4_kernel`) or the
 realistic plant's (rotor lag and limits, the mixer, drag, steady wind;
-``mrpquad_models.realistic._rl_rk4_kernel``), chosen by ``plant``. A run whose
+``mrpquad_models.realistic._rl_rk4_kernel``), chosen by ``plant``; both are the one RK4 of
+:func:`mrpquad_models.rk4.rk4` on that plant's right-hand side. A run whose
 state stops being finite, or whose law output is not finite, stops and is flagged
 (``STATUS_DIVERGED``); the Zeno cap stops it with ``STATUS_JUMP_CAP``.
 
