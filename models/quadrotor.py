@@ -178,8 +178,17 @@ class PlantParams:
 
 
 @njit(cache=True)
-def _rhs_into(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, out):  # pragma: no cover - jit
-    """Write the right-hand side of eq (6) at state ``x`` into ``out`` (both length 13)."""
+def _rhs_into(x, u, P, J, J_inv, out):  # pragma: no cover - jit
+    """Write the right-hand side of eq (6) at state ``x`` into ``out`` (both length 13) for
+    the inputs ``u = (T, tau0, tau1, tau2)`` and the parameters ``P = (m, g, k_norm)``
+    (tuples of floats or arrays; the form of :func:`mrpquad_models.rk4.rk4`'s ``rhs``)."""
+    T = u[0]
+    tau0 = u[1]
+    tau1 = u[2]
+    tau2 = u[3]
+    m = P[0]
+    g = P[1]
+    k_norm = P[2]
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
@@ -228,16 +237,8 @@ def _rhs_into(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, out):  # pragma: n
 @njit(cache=True)
 def _rhs_kernel(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm):  # pragma: no cover - jit
     out = np.empty(13)
-    _rhs_into(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, out)
+    _rhs_into(x, (T, tau0, tau1, tau2), (m, g, k_norm), J, J_inv, out)
     return out
-
-
-@njit(cache=True)
-def _rhs_held(x, held, out):  # pragma: no cover - jit
-    """:func:`_rhs_into` in the form ``rhs(x, held, out)`` of :func:`mrpquad_models.rk4.rk4`,
-    ``held = (T, tau0, tau1, tau2, m, J, J_inv, g, k_norm)``."""
-    T, tau0, tau1, tau2, m, J, J_inv, g, k_norm = held
-    _rhs_into(x, T, tau0, tau1, tau2, m, J, J_inv, g, k_norm, out)
 
 
 @njit(cache=True)
@@ -245,7 +246,7 @@ def _rk4_kernel(x, T, tau0, tau1, tau2, dt, substeps, m, J, J_inv, g,
                 k_norm):  # pragma: no cover - jit
     """``substeps`` steps of the one RK4 (:func:`mrpquad_models.rk4.rk4`) of eq (6), inputs
     held, ``h = dt / substeps``."""
-    return rk4(_rhs_held, x, (T, tau0, tau1, tau2, m, J, J_inv, g, k_norm), dt, substeps)
+    return rk4(_rhs_into, x, 13, (T, tau0, tau1, tau2), (m, g, k_norm), J, J_inv, dt, substeps)
 
 
 @njit(cache=True)

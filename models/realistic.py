@@ -495,9 +495,13 @@ def _omega_cmd_into(T, tx, ty, tz, P, wcmd):  # pragma: no cover - jit
 
 
 @njit(cache=True)
-def _rl_rhs_into(x, wcmd, wx, wy, wz, P, J, J_inv, out):  # pragma: no cover - jit
-    """Right-hand side of the realistic plant at state ``x`` (17) for rotor commands ``wcmd``
-    (rad/s) and wind ``(wx, wy, wz)`` (m/s, inertial); writes ``out`` (17)."""
+def _rl_rhs_into(x, u, P, J, J_inv, out):  # pragma: no cover - jit
+    """Right-hand side of the realistic plant at state ``x`` (17) for ``u = (wcmd[0..3],
+    wind[0..2])``, rotor commands (rad/s) and wind (m/s, inertial); writes ``out`` (17). The
+    form of :func:`mrpquad_models.rk4.rk4`'s ``rhs``."""
+    wx = u[4]
+    wy = u[5]
+    wz = u[6]
     q0 = x[6]
     q1 = x[7]
     q2 = x[8]
@@ -550,9 +554,9 @@ def _rl_rhs_into(x, wcmd, wx, wy, wz, P, J, J_inv, out):  # pragma: no cover - j
         M0 += ry * f2 - rz * f1
         M1 += rz * f0 - rx * f2
         M2 += rx * f1 - ry * f0 + P[_DIR + i] * P[_KM] * om * om
-        out[13 + i] = (wcmd[i] - om) / P[_TAUM]
+        out[13 + i] = (u[i] - om) / P[_TAUM]
     # eq (6) with thrust F2 along z_B and torque M; then the in-plane body force R (F0, F1, 0)
-    _rhs_into(x, F2, M0, M1, M2, P[_M], J, J_inv, P[_G], P[_KNORM], out)
+    _rhs_into(x, (F2, M0, M1, M2), (P[_M], P[_G], P[_KNORM]), J, J_inv, out)
     s = 1.0 / P[_M]
     out[3] += s * (r00 * F0 + r01 * F1)
     out[4] += s * (r10 * F0 + r11 * F1)
@@ -560,30 +564,28 @@ def _rl_rhs_into(x, wcmd, wx, wy, wz, P, J, J_inv, out):  # pragma: no cover - j
 
 
 @njit(cache=True)
-def _rl_rhs_kernel(x, u, P, J, J_inv):  # pragma: no cover - jit
-    """RHS for the input vector ``u = (T, tau[0..2], wind[0..2])``."""
-    wcmd = np.empty(4)
-    _omega_cmd_into(u[0], u[1], u[2], u[3], P, wcmd)
-    out = np.empty(17)
-    _rl_rhs_into(x, wcmd, u[4], u[5], u[6], P, J, J_inv, out)
-    return out
+def _rl_held(u, P):  # pragma: no cover - jit
+    """``(wcmd[0..3], wind[0..2])`` of :func:`_rl_rhs_into` for the input ``u = (T, tau[0..2],
+    wind[0..2])``: the mixer's rotor commands (rad/s) and the wind."""
+    held = np.empty(7)
+    _omega_cmd_into(u[0], u[1], u[2], u[3], P, held)
+    held[4:7] = u[4:7]
+    return held
 
 
 @njit(cache=True)
-def _rl_rhs_held(x, held, out):  # pragma: no cover - jit
-    """:func:`_rl_rhs_into` in the form ``rhs(x, held, out)`` of
-    :func:`mrpquad_models.rk4.rk4`, ``held = (wcmd, wx, wy, wz, P, J, J_inv)``."""
-    wcmd, wx, wy, wz, P, J, J_inv = held
-    _rl_rhs_into(x, wcmd, wx, wy, wz, P, J, J_inv, out)
+def _rl_rhs_kernel(x, u, P, J, J_inv):  # pragma: no cover - jit
+    """RHS for the input vector ``u = (T, tau[0..2], wind[0..2])``."""
+    out = np.empty(17)
+    _rl_rhs_into(x, _rl_held(u, P), P, J, J_inv, out)
+    return out
 
 
 @njit(cache=True)
 def _rl_rk4_kernel(x, u, dt, substeps, P, J, J_inv):  # pragma: no cover - jit
     """``substeps`` steps of the one RK4 (:func:`mrpquad_models.rk4.rk4`) of the realistic
     plant with ``u = (T, tau[0..2], wind[0..2])`` held: the mixer runs once per call."""
-    wcmd = np.empty(4)
-    _omega_cmd_into(u[0], u[1], u[2], u[3], P, wcmd)
-    return rk4(_rl_rhs_held, x, (wcmd, u[4], u[5], u[6], P, J, J_inv), dt, substeps)
+    return rk4(_rl_rhs_into, x, 17, _rl_held(u, P), P, J, J_inv, dt, substeps)
 
 
 @njit(cache=True)

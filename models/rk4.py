@@ -15,6 +15,11 @@ kernel is cached as before and runs the same instructions as a hand-written loop
 :func:`rk4` from Python works but compiles it anew in every process; call a plant's kernel or
 public function instead.
 
+``rhs`` is the plant's own right-hand side kernel, written in this form (``_rhs_into``,
+``_rl_rhs_into``), not an adapter around another signature: an adapter inlined here, or a tuple
+of arrays unpacked in the loop, costs reference-count updates per array and stage (measured
+~8 % of the rigid body's step), a called adapter more.
+
 Numba's cache keys a kernel on its own source file only: after editing this file, delete the
 ``__pycache__/*.nbi``/``*.nbc`` files of the models so the plant kernels are rebuilt.
 """
@@ -28,18 +33,23 @@ __all__ = ["rk4"]
 
 
 @njit(inline="always")
-def rk4(rhs, x, held, dt, substeps):  # pragma: no cover - jit
-    """Advance ``x' = rhs(x, held)`` by ``dt`` with ``substeps`` classic RK4 steps.
+def rk4(rhs, x, n, u, P, J, J_inv, dt, substeps):  # pragma: no cover - jit
+    """Advance ``x' = rhs(x, u, P, J, J_inv)`` by ``dt`` with ``substeps`` classic RK4 steps.
 
     Parameters
     ----------
     rhs : numba dispatcher
-        ``rhs(x, held, out)``: writes the right-hand side at state ``x`` into ``out`` (both of
-        the state's length); must not depend on time.
+        ``rhs(x, u, P, J, J_inv, out)``: writes the right-hand side at state ``x`` into
+        ``out`` (both of the state's length); must not depend on time.
     x : ndarray, shape (n,)
         State at the start of the interval (not modified).
-    held : tuple
-        Quantities held over ``dt`` (inputs, parameters), passed to ``rhs`` unchanged.
+    n : int
+        The state's length, written as a constant by the caller: the compiler then knows the
+        loops' trip count (``x.size`` here instead makes the rigid body's step ~10 % slower).
+    u, P : ndarray or tuple of floats
+        Inputs held over ``dt`` and the plant's parameters, passed to ``rhs`` unchanged.
+    J, J_inv : ndarray, shape (3, 3)
+        Inertia and its inverse, passed to ``rhs`` unchanged.
     dt : float
         Interval (s), > 0.
     substeps : int
@@ -63,7 +73,6 @@ def rk4(rhs, x, held, dt, substeps):  # pragma: no cover - jit
             xt[i] = x[i] + h * k3[i];        k4 = f(xt)
             x[i]  = x[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     """
-    n = x.size
     h = dt / substeps
     h_half = 0.5 * h
     h_sixth = h / 6.0
@@ -74,16 +83,16 @@ def rk4(rhs, x, held, dt, substeps):  # pragma: no cover - jit
     k3 = np.empty(n)
     k4 = np.empty(n)
     for _ in range(substeps):
-        rhs(xs, held, k1)
+        rhs(xs, u, P, J, J_inv, k1)
         for i in range(n):
             xt[i] = xs[i] + h_half * k1[i]
-        rhs(xt, held, k2)
+        rhs(xt, u, P, J, J_inv, k2)
         for i in range(n):
             xt[i] = xs[i] + h_half * k2[i]
-        rhs(xt, held, k3)
+        rhs(xt, u, P, J, J_inv, k3)
         for i in range(n):
             xt[i] = xs[i] + h * k3[i]
-        rhs(xt, held, k4)
+        rhs(xt, u, P, J, J_inv, k4)
         for i in range(n):
             xs[i] = xs[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return xs

@@ -82,7 +82,7 @@ def closed_loop_rhs(x, r, h, P, m, J, J_inv, g, k_norm, law_out, dx):  # pragma:
     for v in law_out:
         if not np.isfinite(v):
             return False
-    _rhs_into(x, law_out[0], law_out[1], law_out[2], law_out[3], m, J, J_inv, g, k_norm, dx)
+    _rhs_into(x, law_out, (m, g, k_norm), J, J_inv, dx)  # law_out[0:4] = T, tau
     return True
 
 
