@@ -1,8 +1,9 @@
 /*
  * quadrotor_model.c -- equations of the quadrotor plant, eq (6) of the paper (no FMI here).
  *
- * Port of models/quadrotor.py; keep the order of operations identical to _rhs_into and
- * _rk4_kernel there (see the docstring of rk4_step). Compile with -ffp-contract=off.
+ * Port of models/quadrotor.py and models/rk4.py; keep the order of operations identical to
+ * _rhs_into there and to rk4 (plant_rk4 here, the one RK4 of both C plants). Compile with
+ * -ffp-contract=off.
  */
 #include "quadrotor_model.h"
 
@@ -135,25 +136,45 @@ void quad_rhs(const double x[QUAD_NX], double T, double tau0, double tau1, doubl
     out[12] = J_inv[2][0] * b0 + J_inv[2][1] * b1 + J_inv[2][2] * b2;
 }
 
-void quad_rk4(double x[QUAD_NX], double T, double tau0, double tau1, double tau2, double dt,
-              int substeps, const QuadParams *P) {
+void plant_rk4(double *x, int nx, plant_rhs_fn rhs, const void *held, double dt, int substeps) {
     const double h = dt / (double)substeps;
     const double h_half = 0.5 * h;
     const double h_sixth = h / 6.0;
-    double xt[QUAD_NX], k1[QUAD_NX], k2[QUAD_NX], k3[QUAD_NX], k4[QUAD_NX];
+    double xt[PLANT_RK4_MAX_NX], k1[PLANT_RK4_MAX_NX], k2[PLANT_RK4_MAX_NX],
+        k3[PLANT_RK4_MAX_NX], k4[PLANT_RK4_MAX_NX];
     int n, i;
 
     for (n = 0; n < substeps; n++) {
-        quad_rhs(x, T, tau0, tau1, tau2, P, k1);
-        for (i = 0; i < QUAD_NX; i++) xt[i] = x[i] + h_half * k1[i];
-        quad_rhs(xt, T, tau0, tau1, tau2, P, k2);
-        for (i = 0; i < QUAD_NX; i++) xt[i] = x[i] + h_half * k2[i];
-        quad_rhs(xt, T, tau0, tau1, tau2, P, k3);
-        for (i = 0; i < QUAD_NX; i++) xt[i] = x[i] + h * k3[i];
-        quad_rhs(xt, T, tau0, tau1, tau2, P, k4);
-        for (i = 0; i < QUAD_NX; i++)
+        rhs(x, held, k1);
+        for (i = 0; i < nx; i++) xt[i] = x[i] + h_half * k1[i];
+        rhs(xt, held, k2);
+        for (i = 0; i < nx; i++) xt[i] = x[i] + h_half * k2[i];
+        rhs(xt, held, k3);
+        for (i = 0; i < nx; i++) xt[i] = x[i] + h * k3[i];
+        rhs(xt, held, k4);
+        for (i = 0; i < nx; i++)
             x[i] = x[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
+}
+
+/* plant_rk4's buffers hold the rigid-body state (a negative array size stops the build). */
+typedef char quad_state_fits_plant_rk4[(QUAD_NX <= PLANT_RK4_MAX_NX) ? 1 : -1];
+
+/* The held inputs of quad_rk4. */
+typedef struct {
+    double T, tau0, tau1, tau2;
+    const QuadParams *P;
+} QuadHeld;
+
+static void quad_rhs_held(const double *x, const void *held, double *out) {
+    const QuadHeld *u = (const QuadHeld *)held;
+    quad_rhs(x, u->T, u->tau0, u->tau1, u->tau2, u->P, out);
+}
+
+void quad_rk4(double x[QUAD_NX], double T, double tau0, double tau1, double tau2, double dt,
+              int substeps, const QuadParams *P) {
+    const QuadHeld held = {T, tau0, tau1, tau2, P};
+    plant_rk4(x, QUAD_NX, quad_rhs_held, &held, dt, substeps);
 }
 
 void quad_output_q(const double x[QUAD_NX], double q_out[4]) {

@@ -36,7 +36,21 @@ int quad_params_init(QuadParams *P, double m, const double Jentries[6], double g
 void quad_rhs(const double x[QUAD_NX], double T, double tau0, double tau1, double tau2,
               const QuadParams *P, double out[QUAD_NX]);
 
-/* Classic RK4, inputs held, `substeps` steps of h = dt / substeps; x is updated in place. */
+/* A right-hand side for plant_rk4: writes f(x) into out; `held` carries the held inputs and
+   parameters. */
+typedef void (*plant_rhs_fn)(const double *x, const void *held, double *out);
+
+/* Largest state plant_rk4 takes (the realistic plant has 17). */
+#define PLANT_RK4_MAX_NX 32
+
+/*
+ * The one classic RK4 of the C plants (the rigid body here, the realistic plant): `substeps`
+ * steps of h = dt / substeps of x' = rhs(x, held), x (nx <= PLANT_RK4_MAX_NX entries) updated in
+ * place; the order of operations of mrpquad_models.rk4.rk4.
+ */
+void plant_rk4(double *x, int nx, plant_rhs_fn rhs, const void *held, double dt, int substeps);
+
+/* plant_rk4 on quad_rhs, inputs held; x is updated in place. */
 void quad_rk4(double x[QUAD_NX], double T, double tau0, double tau1, double tau2, double dt,
               int substeps, const QuadParams *P);
 

@@ -2,7 +2,8 @@
  * realistic_model.c -- equations of the realistic quadrotor plant (no FMI here).
  *
  * Port of models/realistic.py; keep the order of operations identical to _mix_into,
- * _rl_rhs_into and _rl_rk4_kernel there. The rigid body is quad_rhs (quadrotor_model.c).
+ * _rl_rhs_into and _rl_rk4_kernel there. The rigid body is quad_rhs and the RK4 plant_rk4
+ * (quadrotor_model.c), as in Python.
  */
 #include "realistic_model.h"
 
@@ -260,23 +261,26 @@ void rl_rhs(const double x[RL_NX], const double u[RL_NU], const RealisticParams 
     rhs_into(x, wcmd, u[4], u[5], u[6], R, out);
 }
 
+/* plant_rk4's buffers hold the realistic state (a negative array size stops the build). */
+typedef char rl_state_fits_plant_rk4[(RL_NX <= PLANT_RK4_MAX_NX) ? 1 : -1];
+
+/* The held quantities of rl_rk4: rotor commands (the mixer runs once per call), wind. */
+typedef struct {
+    double wcmd[4];
+    const double *u;
+    const RealisticParams *R;
+} RlHeld;
+
+static void rl_rhs_held(const double *x, const void *held, double *out) {
+    const RlHeld *h = (const RlHeld *)held;
+    rhs_into(x, h->wcmd, h->u[4], h->u[5], h->u[6], h->R, out);
+}
+
 void rl_rk4(double x[RL_NX], const double u[RL_NU], double dt, int substeps,
             const RealisticParams *R) {
-    const double h = dt / (double)substeps;
-    const double h_half = 0.5 * h;
-    const double h_sixth = h / 6.0;
-    double wcmd[4], xt[RL_NX], k1[RL_NX], k2[RL_NX], k3[RL_NX], k4[RL_NX];
-    int n, i;
-    omega_cmd(u, R->P, wcmd);
-    for (n = 0; n < substeps; n++) {
-        rhs_into(x, wcmd, u[4], u[5], u[6], R, k1);
-        for (i = 0; i < RL_NX; i++) xt[i] = x[i] + h_half * k1[i];
-        rhs_into(xt, wcmd, u[4], u[5], u[6], R, k2);
-        for (i = 0; i < RL_NX; i++) xt[i] = x[i] + h_half * k2[i];
-        rhs_into(xt, wcmd, u[4], u[5], u[6], R, k3);
-        for (i = 0; i < RL_NX; i++) xt[i] = x[i] + h * k3[i];
-        rhs_into(xt, wcmd, u[4], u[5], u[6], R, k4);
-        for (i = 0; i < RL_NX; i++)
-            x[i] = x[i] + h_sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    RlHeld held;
+    held.u = u;
+    held.R = R;
+    omega_cmd(u, R->P, held.wcmd);
+    plant_rk4(x, RL_NX, rl_rhs_held, &held, dt, substeps);
 }

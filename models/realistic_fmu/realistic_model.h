@@ -4,7 +4,8 @@
  * Rigid body of eq (6) (the kernel quad_rhs of quadrotor_model.c, shared) driven by four rotors:
  * mixer with saturation priority (thrust > roll/pitch > yaw), first-order rotor lag, thrust and
  * yaw moment k_eta w^2, k_m w^2, RotorPy-style rotor drag, quadratic body drag, wind. A
- * line-by-line port of _mix_into, _rl_rhs_into and _rl_rk4_kernel with the same order of
+ * line-by-line port of _mix_into, _rl_rhs_into and _rl_rk4_kernel (its RK4 is plant_rk4 of
+ * quadrotor_model.c, as rk4 of models/rk4.py is shared in Python) with the same order of
  * floating-point operations (compile with -ffp-contract=off). No sensor noise.
  *
  * State x[0..16]: p[0..2] (m), v[0..2] (m/s), q[0..3] (not normalised), w[0..2] (rad/s, body),
@@ -47,7 +48,8 @@ void rl_mix(double T, double tx, double ty, double tz, const double *P, double f
 void rl_rhs(const double x[RL_NX], const double u[RL_NU], const RealisticParams *R,
             double out[RL_NX]);
 
-/* Classic RK4, u held, substeps steps of dt / substeps; x updated in place. */
+/* plant_rk4 (quadrotor_model.c) on the realistic right-hand side, u held (the mixer runs once
+   per call); x updated in place. */
 void rl_rk4(double x[RL_NX], const double u[RL_NU], double dt, int substeps,
             const RealisticParams *R);
 
