@@ -5,6 +5,9 @@ RK4 integrator and the python-control plant IOSystem whose signal names match th
 
 :mod:`.realistic` -- a realistic plant with the same signal contract: mixer with a saturation
 priority, rotor lag and limits, rotor and body drag, wind, seeded sensor noise.
+
+:mod:`.rk4` -- the one classic RK4 both plants step with (each plant's compiled step kernel
+inlines it on its own right-hand side).
 """
 
 from .quadrotor import (

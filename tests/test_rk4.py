@@ -2,7 +2,8 @@
 
 * Structure: the four-stage RK4 combination ``k1 + 2 k2 + 2 k3 + k4`` appears in exactly one
   function of the models package, :func:`mrpquad_models.rk4.rk4`, and both plants' step
-  kernels call it (the detector is shown to find the combination where it is written).
+  kernels call it (the detector is shown to find the combination where it is written); in
+  the C plant FMU sources it appears once, in ``plant_rk4``.
 * Results: the rigid body's and the realistic plant's steps equal a plain-numpy RK4 written
   here, on the plants' right-hand sides (:func:`mrpquad_models.quadrotor_rhs` and the
   realistic plant's python-control ``dynamics``), on random states, commands and substeps.
@@ -13,6 +14,7 @@
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -110,6 +112,25 @@ def test_each_plant_kernel_calls_the_one_rk4(path, kernel):
     calls = {c.func.id for c in ast.walk(fn) if isinstance(c, ast.Call)
              and isinstance(c.func, ast.Name)}
     assert "rk4" in calls
+
+
+#: ``a[i] + 2.0 * b[i] + 2.0 * c[i] + d[i]`` in C.
+C_COMBINATION = re.compile(r"\w+\[i\]\s*\+\s*2\.0\s*\*\s*\w+\[i\]\s*\+\s*2\.0\s*\*\s*\w+\[i\]"
+                           r"\s*\+\s*\w+\[i\]")
+
+
+def test_one_rk4_in_the_c_plants():
+    """The C plant FMU sources combine four RK4 stages once: plant_rk4 (quadrotor_model.c),
+    which quad_rk4 and rl_rk4 call."""
+    hits = [(p.relative_to(MODELS).as_posix(), m.start()) for p in sorted(MODELS.rglob("*.c"))
+            for m in C_COMBINATION.finditer(p.read_text())]
+    assert [h[0] for h in hits] == ["plant_fmu/quadrotor_model.c"]
+    src = (MODELS / "plant_fmu" / "quadrotor_model.c").read_text()
+    assert src.rfind("void plant_rk4(", 0, hits[0][1]) > src.rfind("\n}", 0, hits[0][1])
+    for path, fn in [("plant_fmu/quadrotor_model.c", "quad_rk4"),
+                     ("realistic_fmu/realistic_model.c", "rl_rk4")]:
+        body = (MODELS / path).read_text().split(f"void {fn}(", 1)[1].split("\n}", 1)[0]
+        assert "plant_rk4(" in body
 
 
 # ---------------------------------------------------------------------------------- results

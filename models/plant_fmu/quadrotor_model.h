@@ -1,9 +1,10 @@
 /*
  * quadrotor_model.h -- the rigid-body quadrotor of eq (6) of the paper, independent of FMI.
  *
- * A line-by-line port of models/quadrotor.py (_rhs_into, _rk4_kernel, _output_kernel) with the
- * same order of floating-point operations, so that a build with -O2 -ffp-contract=off (no FMA
- * contraction, no -ffast-math) reproduces the Python/numba results to the last bit or nearly.
+ * A line-by-line port of models/quadrotor.py (_rhs_into, _output_kernel) and models/rk4.py
+ * with the same order of floating-point operations, so that a build with -O2
+ * -ffp-contract=off (no FMA contraction, no -ffast-math) reproduces the Python/numba results
+ * to the last bit or nearly.
  *
  * State layout x[0..12]: p[0..2] (m), v[0..2] (m/s), q[0..3] (quaternion body -> inertial,
  * scalar first, Hamilton; not normalised), w[0..2] (rad/s, body frame).
