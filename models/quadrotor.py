@@ -126,10 +126,12 @@ class PlantParams:
     Parameters
     ----------
     m : float
-        Mass (kg), finite and > 0.
+        Mass (kg), finite and in the vehicle files' plausible range [1e-3, 1e3]
+        (:data:`mrpquad_ctrl.vehicles.RANGES`).
     J : array_like, shape (3, 3) or (3,)
-        Inertia tensor in the body frame (kg m^2), symmetric positive definite; a length-3
-        vector is taken as the diagonal. Default: the paper's ``diag(2.24, 2.90, 5.30) 1e-3``.
+        Inertia tensor in the body frame (kg m^2), symmetric positive definite, principal
+        moments in [1e-9, 1e3]; a length-3 vector is taken as the diagonal. Default: the
+        paper's ``diag(2.24, 2.90, 5.30) 1e-3``.
     g : float
         Gravitational acceleration (m/s^2), finite and > 0.
     k_norm : float
@@ -163,6 +165,12 @@ class PlantParams:
         k_norm = _finite_positive("k_norm", self.k_norm, allow_zero=True)
         J = _inertia_matrix(self.J)
         J_inv = _inverse_inertia(J)
+        # the vehicle files' plausible ranges (one table), as RotorcraftParams checks them
+        from mrpquad_ctrl.vehicles import _in_range
+
+        _in_range("PlantParams m", "mass", m, "kg")
+        for ev in np.linalg.eigvalsh(J):
+            _in_range("PlantParams J (principal moment)", "inertia", float(ev), "kg m^2")
         J.setflags(write=False)
         J_inv.setflags(write=False)
         object.__setattr__(self, "m", m)

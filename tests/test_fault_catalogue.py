@@ -832,6 +832,21 @@ def test_rotorcraft_params_take_the_vehicle_files_ranges():
     assert RotorcraftParams.ardrone2(mass=1000.0).mass == 1000.0  # the range is inclusive
 
 
+def test_rigid_plant_takes_the_vehicle_files_ranges():
+    """quadrotor_iosys(m=1e300) was accepted (the rigid plant had no plausible range)."""
+    from mrpquad_models import quadrotor_iosys
+    from mrpquad_models.quadrotor import PlantParams
+
+    for kw, needle in [({"m": 1e300}, ("PlantParams m = 1e+300 kg is outside the plausible "
+                                       "range [0.001, 1000] kg")),
+                       ({"J": [1e-20, 1e-3, 1e-3]}, ("PlantParams J (principal moment) = "
+                                                     "1e-20 kg m^2"))]:
+        with pytest.raises(ParameterError) as exc:
+            quadrotor_iosys(**kw)
+        assert needle in str(exc.value)
+    assert PlantParams(m=1000.0).m == 1000.0  # the range is inclusive
+
+
 def test_closed_loop_iosys_counts_the_integral_bound():
     """The Assumption-1 check of closed_loop_iosys left out M_i (HybridController counts it)."""
     from mrpquad_ctrl.errors import AssumptionViolation
