@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable
 
 from .errors import ScenarioError
+from .vehicles import VEC_MAX
 
 __all__ = ["ATTITUDES", "CONTROLLER_KEYS", "INITIAL_KEYS", "SCENARIO_KEYS", "has_rotor_model", "validate_library"]
 
@@ -63,9 +64,6 @@ def _text(_key: str, v) -> None:
         raise _Bad("a non-empty string")
 
 
-#: Largest magnitude of a vector component (m, m/s, rad/s): beyond it a float64 state
-#: cannot resolve the motion (the ulp of 1e300 is 1e284).
-VEC_MAX = 1e6
 
 
 def _vec3(v) -> bool:

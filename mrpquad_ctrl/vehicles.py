@@ -99,6 +99,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "tau_m": (0.0, 1.0),              # s (0: ideal actuators)
     "speed_max": (1.0, 1e5),          # rad/s, when finite
 }
+#: Largest magnitude of a vector component of a state (m, m/s, rad/s), in scenario files and
+#: FMU start values alike: beyond it a float64 state cannot resolve the motion (the ulp of
+#: 1e300 is 1e284).
+VEC_MAX = 1e6
 #: Smallest accepted ratio of the rotors' maximum total thrust to the weight (g = 9.81).
 MIN_THRUST_TO_WEIGHT = 1.0
 #: Largest plausible ratio of maximum total thrust to weight: racing quadrotors reach about
