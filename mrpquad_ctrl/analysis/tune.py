@@ -25,9 +25,17 @@ and evaluates every candidate of a grid (:mod:`mrpquad_ctrl.tune_grids`) in this
    asks for torque the rotors cannot give in a large transient).
 3. **Score** -- the mean over the scenarios of the error ratio mrpquad / lee_se3 (< 1: better
    than the baseline on average; each scenario weighs the same whatever its size in metres).
+4. **Global recovery** -- candidates that meet every margin bar (output bar included) and fly
+   are flown on ``global_runs`` seeded starts of the library's ``global_<vehicle>``
+   (:mod:`.tune_global`: any attitude, ``|v| <= 5 m/s``, ``|omega| <= 10 rad/s``, 20 s on
+   the realistic plant) and must recover every one (the campaign's success: within 5 cm and
+   5 deg at the end); the median settling time and the 99th percentile of the excursion are
+   reported beside the score. The rule's gains and ``lee_se3`` fly the same starts once, for
+   the report. ``global_runs = 0`` skips this step.
 
-Among the candidates that meet the input bar and the delay floor and fly, the **Pareto front** is the set not
-dominated in (score, output disk gain margin) (:func:`~.pareto.pareto_front`). The **chosen
+Among the candidates that meet the input bar and the delay floor, fly and (where flown)
+recover globally, the **Pareto front** is the set not dominated in (score, output disk gain
+margin) (:func:`~.pareto.pareto_front`). The **chosen
 point** is the lowest score among those that also meet :data:`OUTPUT_BAR` (what the paper's
 gains give on the paper's body with ideal actuators); it is then re-checked by
 :func:`~.actuator.analyze_vehicle_hover` (``mrpquad linearize --vehicle``'s analysis, its own
@@ -56,6 +64,7 @@ from .margins import all_loop_margins, multiloop_disk_margin
 from .pareto import pareto_front
 from .trim import hover_closed_loop, trim_hover
 from .tune_flights import SCENARIOS, fly, fly_big_start
+from .tune_global import GLOBAL_RUNS, GLOBAL_SEED, GlobalRecovery, fly_global
 from .verdict import (
     DEFAULT_MIN_DELAY_SAMPLES,
     DEFAULT_MIN_DISK_GM_DB,
@@ -132,11 +141,14 @@ class Candidate:
         Mean of ``ratios`` (inf when not flown or failed).
     failed : list of str
         Failed checks: ``invalid``, ``trim``, ``unstable``, ``input_margin``,
-        ``delay_margin``, ``flight``, ``rotor_limits``, ``output_margin``, ``recheck``.
+        ``delay_margin``, ``flight``, ``rotor_limits``, ``output_margin``, ``global``
+        (a global start not recovered), ``recheck``.
     note : str
         Why it is invalid or could not be trimmed.
     on_front : bool
         On the Pareto front.
+    global_recovery : GlobalRecovery or None
+        The global campaign of step 4 (None: not flown).
     """
 
     name: str
@@ -152,15 +164,18 @@ class Candidate:
     failed: list = field(default_factory=list)
     note: str = ""
     on_front: bool = False
+    global_recovery: GlobalRecovery | None = None
 
     @property
     def eligible(self) -> bool:
-        """Meets the input bar and the delay floor and flies (may be on the front)."""
+        """Meets the input bar and the delay floor, flies and (where flown) recovers
+        globally (may be on the front)."""
         return not (set(self.failed) - {"output_margin", "recheck"})
 
     @property
     def feasible(self) -> bool:
-        """Meets every constraint (input and output bars, delay floor, flies, re-check)."""
+        """Meets every constraint (input and output bars, delay floor, flies, global
+        recovery, re-check)."""
         return not self.failed
 
     def gains(self) -> dict:
@@ -169,12 +184,12 @@ class Candidate:
         Returns
         -------
         dict
-            ``k_p, k_v, k_q, k_b, k_omega, k_theta, k_i`` (empty when invalid).
+            ``k_p, k_v, c_v, k_q, k_b, k_omega, k_theta, k_i`` (empty when invalid).
         """
         if self.params is None:
             return {}
-        return {k: getattr(self.params, k) for k in ("k_p", "k_v", "k_q", "k_b", "k_omega",
-                                                     "k_theta", "k_i")}
+        return {k: getattr(self.params, k) for k in ("k_p", "k_v", "c_v", "k_q", "k_b",
+                                                     "k_omega", "k_theta", "k_i")}
 
     def to_dict(self) -> dict:
         """JSON form.
@@ -182,7 +197,8 @@ class Candidate:
         Returns
         -------
         dict
-            Name, multipliers, gains, margins, flights, ratios, score, failed, front flag.
+            Name, multipliers, gains, margins, flights, ratios, score, global recovery,
+            failed, front flag.
         """
         return jsonable({
             "name": self.name, "multipliers": self.multipliers, "gains": self.gains(),
@@ -192,7 +208,10 @@ class Candidate:
             "delay_margin_samples": self.delay_margin[0],
             "delay_margin_channel": self.delay_margin[1],
             "flights": {k: f.to_dict() for k, f in self.flights.items()},
-            "ratios": self.ratios, "score": self.score, "failed": self.failed,
+            "ratios": self.ratios, "score": self.score,
+            "global_recovery": (None if self.global_recovery is None
+                                else self.global_recovery.to_dict()),
+            "failed": self.failed,
             "note": self.note, "on_front": self.on_front, "feasible": self.feasible})
 
 
@@ -221,6 +240,11 @@ class TuneResult:
     recheck : dict
         Margins of the chosen point from the linearization (``mrpquad linearize``'s
         analysis) and its margin verdict, and lee_se3's on the same plant.
+    global_runs : int
+        Runs of the global campaign (0: not flown).
+    global_baseline : dict
+        ``"rule"`` and ``"lee_se3"`` -> :class:`~.tune_global.GlobalRecovery` on the same
+        starts (empty when ``global_runs`` is 0).
     """
 
     vehicle: Vehicle
@@ -232,6 +256,8 @@ class TuneResult:
     meets_constraints: bool
     baseline: dict
     recheck: dict = field(default_factory=dict)
+    global_runs: int = 0
+    global_baseline: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The result as a JSON-friendly dictionary (the report's content).
@@ -258,7 +284,13 @@ class TuneResult:
                             "flies": f"every scenario completes, the hover step ends within "
                                      f"{STEP_TOL_M:g} m, and from 1.6 m and 90 deg of yaw "
                                      f"off the rotors clip on at most "
-                                     f"{100 * MAX_BIG_START_SATURATION:g} % of 3 s"},
+                                     f"{100 * MAX_BIG_START_SATURATION:g} % of 3 s",
+                            "global_recovery": (
+                                f"every one of {self.global_runs} global starts (seed "
+                                f"{GLOBAL_SEED}) recovered" if self.global_runs else
+                                "not checked (global_runs = 0)")},
+            "global_runs": self.global_runs,
+            "global_baseline": {k: g.to_dict() for k, g in self.global_baseline.items()},
             "scenarios": {k: d for k, (_, d) in SCENARIOS.items()},
             "score": "mean over the scenarios of the error ratio mrpquad / lee_se3",
             "baseline_lee_se3": {k: f.to_dict() for k, f in self.baseline.items()},
@@ -278,7 +310,7 @@ def _candidates(rule: ControllerParams, grid: str) -> list[Candidate]:
         k_p, k_v = rule.k_p * mult["k_p"], rule.k_v * mult["k_v"]
         name = f"c{len(out):03d}"
         try:
-            prm = rule.replace(k_p=k_p, k_v=k_v, k_q=rule.k_q * mult["k_q"],
+            prm = rule.replace(k_p=k_p, k_v=k_v, c_v=mult["c_v"], k_q=rule.k_q * mult["k_q"],
                                k_b=rule.k_b * mult["k_q"],
                                k_omega=rule.k_omega * mult["k_omega"],
                                k_theta=mult["k_theta"], k_i=mult["share"] * k_p * (k_p + k_v))
@@ -349,6 +381,18 @@ def _flights(c: Candidate, v: Vehicle, dt: float, baseline: dict) -> None:
     c.score = float(np.mean(list(c.ratios.values())))
 
 
+def _global(c: Candidate, v: Vehicle, dt: float, runs: int) -> None:
+    """Step 4 of the module docs."""
+    try:
+        c.global_recovery = fly_global(v, c.params, runs, dt=dt)["mrp_hybrid"]
+    except MRPQuadError as exc:  # e.g. the scenario refuses the gains (Assumption 1)
+        c.failed.append("global")
+        c.note = f"global campaign: {exc}"
+        return
+    if not c.global_recovery.recovers:
+        c.failed.append("global")
+
+
 def _recheck(v: Vehicle, prm: ControllerParams | None, dt: float,
              controller: str = "mrp_hybrid") -> dict:
     """Multi-loop margins and verdict from the linearization (its own frequency grid)."""
@@ -366,7 +410,8 @@ def _recheck(v: Vehicle, prm: ControllerParams | None, dt: float,
 
 def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
                  progress: Callable[[float], None] | None = None,
-                 omega_points: int = OMEGA_POINTS, recheck_baseline: bool = True) -> TuneResult:
+                 omega_points: int = OMEGA_POINTS, recheck_baseline: bool = True,
+                 global_runs: int = GLOBAL_RUNS) -> TuneResult:
     """Search a grid for gains that track best under the margin constraints (module docs).
 
     Parameters
@@ -383,6 +428,8 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
         Points of the search's frequency grid for the multi-loop disk margins.
     recheck_baseline : bool
         Also linearize lee_se3 on the same plant for the report's side-by-side margins.
+    global_runs : int
+        Runs of the global campaign of step 4 (0: skipped).
 
     Returns
     -------
@@ -392,12 +439,15 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
     Raises
     ------
     ValueError
-        Unknown grid.
+        Unknown grid, or ``global_runs`` not an integer >= 0.
     ParameterError
         The vehicle cannot be loaded or has no rotor model.
     """
     if grid not in GRIDS:
         raise ValueError(f"grid must be one of {tuple(GRIDS)}, got {grid!r}")
+    if isinstance(global_runs, bool) or not isinstance(global_runs, (int, np.integer)) or \
+            global_runs < 0:
+        raise ValueError(f"global_runs must be an integer >= 0, got {global_runs!r}")
     v = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     plant = vehicle_plant(v)
     rule = rule_params(v)
@@ -411,6 +461,8 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
                 _flights(c, v, dt, baseline)
             if not c.failed and not _meets(*c.output_disk, OUTPUT_BAR):
                 c.failed.append("output_margin")
+            if not c.failed and global_runs:
+                _global(c, v, dt, int(global_runs))
         if progress is not None:
             progress(k + 1)
     elig = [i for i, c in enumerate(cands) if c.eligible]
@@ -436,6 +488,13 @@ def tune_vehicle(vehicle: str | Vehicle, dt: float = 0.01, grid: str = "full",
                    "lee_se3": _recheck(v, rule, dt, controller="lee_se3")}
     else:
         recheck = {"mrp_hybrid": recheck}
+    gbase = {}
+    if global_runs:
+        own = cands[0].global_recovery  # the rule flown in step 4 already: the same starts
+        gr = fly_global(v, rule, int(global_runs), dt=dt,
+                        controllers=("lee_se3",) if own else ("mrp_hybrid", "lee_se3"))
+        gbase = {"rule": own or gr["mrp_hybrid"], "lee_se3": gr["lee_se3"]}
     return TuneResult(vehicle=v, dt=float(dt), grid=grid, candidates=cands, front=front,
                       chosen=chosen, meets_constraints=meets, baseline=baseline,
-                      recheck=jsonable(recheck))
+                      recheck=jsonable(recheck), global_runs=int(global_runs),
+                      global_baseline=gbase)

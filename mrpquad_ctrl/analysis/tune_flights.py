@@ -6,8 +6,11 @@ rotor and parasitic drag, wind as an input) with the sampled controller at ``dt`
 :func:`~mrpquad_ctrl.simulate_sampled`), the same set-up as ``benchmarks/bench_flight.py``
 and with the same error measures:
 
-* circles (1 m radius, level, constant yaw) and hover in a constant wind: the mean position
-  error over the last :data:`TAIL_S` seconds (the steady tracking error);
+* circles (level, constant yaw) and hover in a constant wind: the mean position error over
+  the last :data:`TAIL_S` seconds (the steady tracking error). The 0.35 Hz circle has a
+  radius of 0.5 m: at 1 m it asks 4.84 m/s^2, beyond the rule's Assumption-1 bound
+  ``g - sqrt(3) (M_p + M_v + M_i)`` = 3.75 m/s^2 (M_i = 1.5), which
+  :func:`~mrpquad_ctrl.closed_loop_iosys` refuses;
 * the hover step (start 0.5 m off in x and z): the RMS position error over the first
   :data:`TAIL_S` seconds (its transient; both controllers end on the point).
 
@@ -40,7 +43,7 @@ BIG_START_T_FINAL = 3.0
 #: Scenario name -> (kind, description). ``kind`` is ``"tail"`` or ``"transient"``.
 SCENARIOS: dict[str, tuple[str, str]] = {
     "circle_0.20Hz": ("tail", "circle r = 1 m at 0.2 Hz, z = 1 m, constant yaw"),
-    "circle_0.35Hz": ("tail", "circle r = 1 m at 0.35 Hz, z = 1 m, constant yaw"),
+    "circle_0.35Hz": ("tail", "circle r = 0.5 m at 0.35 Hz, z = 1 m, constant yaw"),
     "hover_step": ("transient", "hover at (0, 0, 1) m from 0.5 m off in x and z"),
     "wind_3mps": ("tail", "hover at (0, 0, 1) m in a constant 3 m/s wind along x"),
 }
@@ -66,15 +69,15 @@ def scenario(name: str) -> tuple:
     """
     zero = np.zeros(3)
 
-    def circle(f):
+    def circle(f, radius=1.0):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", AssumptionWarning)
-            return PaperTrajectory(radius=1.0, f=f, z0=1.0, z_amp=0.0, f_z=1.0, yaw_rate=0.0)
+            return PaperTrajectory(radius=radius, f=f, z0=1.0, z_amp=0.0, f_z=1.0, yaw_rate=0.0)
 
     if name == "circle_0.20Hz":
         return circle(0.20), zero, zero
     if name == "circle_0.35Hz":
-        return circle(0.35), zero, zero
+        return circle(0.35, 0.5), zero, zero
     if name == "hover_step":
         return Hover((0.0, 0.0, 1.0)), np.array([0.5, 0.0, -0.5]), zero
     if name == "wind_3mps":

@@ -333,10 +333,11 @@ def _add_tune(sub) -> None:
         description="Start from the tuning rule's gains for the vehicle and evaluate every "
                     "candidate of a grid (multipliers on k_p, k_v, the attitude stiffness k_q "
                     "with k_b, k_omega; k_theta values; the integral share k_i / (k_p (k_p + "
-                    "k_v))): sampled multi-loop disk margins at the plant input (>= 6 dB, 35 "
-                    "deg required) and output (>= 3.5 dB, 22 deg) of the actuator-aware "
+                    "k_v)); the position-loop time scale c_v): sampled multi-loop disk "
+                    "margins at the plant input (>= 6 dB, 35 deg required) and output (>= 3.5 dB, 22 deg) of the actuator-aware "
                     "linearization, every single-loop delay margin >= 2 samples, rotor "
-                    "commands clipped on <= 10 % of a 3 s large-transient hover, and the "
+                    "commands clipped on <= 10 % of a 3 s large-transient hover, every start "
+                    "of a short global campaign recovered (--global-runs), and the "
                     "tracking error relative to lee_se3 on circles at "
                     "0.2 and 0.35 Hz, a hover step and a 3 m/s wind on the vehicle's "
                     "realistic plant. Writes the Pareto front (front.csv, front.json, "
@@ -351,6 +352,12 @@ def _add_tune(sub) -> None:
                    help="search grid (" + ", ".join(
                        f"{g}: {grid_size(g)} candidates" for g in GRIDS)
                    + ", the rule's own gains included; default: full)")
+    p.add_argument("--global-runs", type=int, default=200, metavar="N",
+                   help="runs of the global campaign (library scenario global_<vehicle>: any "
+                        "attitude, |v| <= 5 m/s, |omega| <= 10 rad/s, realistic plant, seed 0) "
+                        "each candidate meeting every margin bar must recover 100 %% of; the "
+                        "rule's gains and lee_se3 fly the same starts for the report (about "
+                        "10 s per 200 runs; default: 200; 0: no global campaign)")
     p.add_argument("--write-vehicle", type=out_path, default=None, metavar="FILE.toml",
                    help="write the vehicle file with the chosen gains as its [controller] "
                         "table and a [tuning] record (this command, the fingerprint of the "

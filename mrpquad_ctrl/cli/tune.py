@@ -33,7 +33,8 @@ MAX_DT = 0.1
 #: Columns of front.csv (one row per candidate).
 CSV_COLUMNS = ("name", "on_front", "feasible", "score", "output_disk_gm_db",
                "output_disk_pm_deg", "input_disk_gm_db", "input_disk_pm_deg",
-               "delay_margin_samples", "k_p", "k_v",
+               "delay_margin_samples", "global_success_rate", "global_settle_median_s",
+               "global_excursion_q99_m", "k_p", "k_v", "c_v",
                "k_q", "k_b", "k_omega", "k_theta", "k_i", "share", "circle_0.20Hz",
                "circle_0.35Hz", "hover_step", "wind_3mps", "failed")
 
@@ -47,11 +48,13 @@ def _csv(d: dict) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     for c in d["candidates"]:
-        g, fl = c["gains"], c["flights"]
+        g, fl, gl = c["gains"], c["flights"], c["global_recovery"] or {}
         row = [c["name"], int(c["on_front"]), int(c["feasible"]), c["score"],
                c["output_disk_gm_db"], c["output_disk_pm_deg"], c["input_disk_gm_db"],
-               c["input_disk_pm_deg"], c["delay_margin_samples"], *(g.get(k) for k in ("k_p", "k_v", "k_q", "k_b",
-                                                           "k_omega", "k_theta", "k_i")),
+               c["input_disk_pm_deg"], c["delay_margin_samples"],
+               *(gl.get(k) for k in ("success_rate", "settle_median_s", "excursion_q99_m")),
+               *(g.get(k) for k in ("k_p", "k_v", "c_v", "k_q", "k_b", "k_omega", "k_theta",
+                                    "k_i")),
                c["multipliers"].get("share"),
                *((fl.get(s) or {}).get("error_m") for s in ("circle_0.20Hz", "circle_0.35Hz",
                                                             "hover_step", "wind_3mps")),
@@ -75,6 +78,9 @@ def _markdown(d: dict, command: str, figures: list[str]) -> str:
           f">= {OUTPUT_BAR[1]:g} deg;"),
           (f"* delay margin of every single loop (plant inputs and outputs) >= "
            f"{MIN_DELAY_SAMPLES:g} samples;"), f"* flies: {d['constraints']['flies']};",
+          (f"* global recovery: {d['constraints']['global_recovery']} (library scenario "
+           "global_<vehicle> on the realistic plant; median settling time and 99th "
+           "percentile of the excursion reported);"),
           f"* objective (minimised): {d['score']} on: "
           + "; ".join(f"{k} ({t})" for k, t in d["scenarios"].items()) + ".", "",
           f"Failed checks (candidates per check): {d['failed_counts'] or 'none'}.", ""]
@@ -91,6 +97,19 @@ def _markdown(d: dict, command: str, figures: list[str]) -> str:
             f = ch["flights"].get(s) or {}
             md.append(f"| {s} | {_fmt(f.get('error_m'), '.4f')} | "
                       f"{_fmt(base[s]['error_m'], '.4f')} | {_fmt(ch['ratios'].get(s), '.3f')} |")
+        gb, gl = d["global_baseline"], ch.get("global_recovery")
+        if gb:
+            md += ["", (f"Global starts ({d['global_runs']} runs of "
+                        f"{gb['lee_se3']['scenario']}, seed {gb['lee_se3']['seed']}, the same "
+                        "starts for each):"), "",
+                   "| gains | success | failures | median settle (s) | excursion q99 (m) |",
+                   "|---|---|---|---|---|"]
+            for name, r in ((f"chosen {ch['name']}", gl), ("rule", gb["rule"]),
+                            ("lee_se3", gb["lee_se3"])):
+                if r:
+                    md.append(f"| {name} | {r['success_rate']:.1%} | {r['failures']} | "
+                              f"{_fmt(r['settle_median_s'], '.2f')} | "
+                              f"{_fmt(r['excursion_q99_m'], '.3g')} |")
         bs = ch["flights"].get("big_start")
         if bs:
             md += ["", (f"Rotor commands clipped on {_fmt(bs['saturated_fraction'], '.1%')} of "
@@ -110,14 +129,20 @@ def _markdown(d: dict, command: str, figures: list[str]) -> str:
         md += ["", f"Verdict of the chosen gains: {rc.get('verdict', '—')}", ""]
         md += [f"* {w}" for w in rc.get("verdict_warnings", [])] + [""]
     md += ["## Pareto front (score vs output disk gain margin)", "",
-           ("| candidate | score | output GM (dB) | output PM (deg) | input GM (dB) | k_p | k_v "
-           "| k_q | k_omega | k_theta | k_i | meets output bar |"), "|" + "---|" * 12]
+           ("| candidate | score | output GM (dB) | output PM (deg) | input GM (dB) | global "
+            "success | settle median (s) | excursion q99 (m) | k_p | k_v | c_v | k_q | k_omega "
+            "| k_theta | k_i | meets every constraint |"), "|" + "---|" * 16]
     by_name = {c["name"]: c for c in d["candidates"]}
     for n in d["front"]:
         c, g = by_name[n], by_name[n]["gains"]
+        gl = c["global_recovery"] or {}
         md.append(f"| {n} | {c['score']:.3f} | {_fmt(c['output_disk_gm_db'], '.2f')} | "
                   f"{_fmt(c['output_disk_pm_deg'], '.1f')} | "
-                  f"{_fmt(c['input_disk_gm_db'], '.2f')} | {g['k_p']:.3g} | {g['k_v']:.3g} | "
+                  f"{_fmt(c['input_disk_gm_db'], '.2f')} | "
+                  f"{_fmt(gl.get('success_rate'), '.1%')} | "
+                  f"{_fmt(gl.get('settle_median_s'), '.2f')} | "
+                  f"{_fmt(gl.get('excursion_q99_m'), '.3g')} | {g['k_p']:.3g} | {g['k_v']:.3g} | "
+                  f"{g['c_v']:.3g} | "
                   f"{g['k_q']:.3g} | {g['k_omega']:.3g} | {g['k_theta']:.3g} | "
                   f"{g['k_i']:.3g} | {'yes' if c['feasible'] else 'no'} |")
     md += ["", "Every candidate: `front.csv` (and `report.json`).", ""]
@@ -226,6 +251,9 @@ def run(args: argparse.Namespace) -> int:
         :class:`~mrpquad_ctrl.errors.MRPQuadError`: exit 2 with a one-line message.
     """
     dt = finite_number("--dt", args.dt, True, LinearizeInputError)
+    if args.global_runs < 0:
+        raise LinearizeInputError(f"--global-runs must be an integer >= 0 (0: no global "
+                                  f"campaign), got {args.global_runs!r}")
     if dt > MAX_DT:
         raise LinearizeInputError(f"--dt must be at most {MAX_DT:g} s, got {args.dt!r}")
     vehicle = load_vehicle(args.vehicle)
@@ -238,7 +266,7 @@ def run(args: argparse.Namespace) -> int:
     show = wants_progress(args.quiet)
     compile_note(show)
     with progress_bar(grid_size(args.grid), "tune", unit="candidates", enabled=show) as upd:
-        res = tune_vehicle(vehicle, dt, args.grid, progress=upd)
+        res = tune_vehicle(vehicle, dt, args.grid, progress=upd, global_runs=args.global_runs)
     d = res.to_dict()
     d["command"] = command
     front = [c for c in d["candidates"] if c["on_front"]]
@@ -272,6 +300,12 @@ def run(args: argparse.Namespace) -> int:
           + f"; score {c.score:.3f} (mean error ratio to lee_se3); multi-loop disk margins "
             f"input {rc['input_disk_gm_db']:.2f} dB / {rc['input_disk_pm_deg']:.1f} deg, "
             f"output {rc['output_disk_gm_db']:.2f} dB / {rc['output_disk_pm_deg']:.1f} deg")
+    if res.global_runs and c.global_recovery is not None:
+        g, r = c.global_recovery, res.global_baseline["rule"]
+        print(f"global starts ({res.global_runs} runs): chosen {g.success_rate:.1%} recovered, "
+              f"median settle {_fmt(g.settle_median_s, '.2f')} s, excursion q99 "
+              f"{_fmt(g.excursion_q99_m, '.3g')} m; rule {r.success_rate:.1%}, "
+              f"{_fmt(r.settle_median_s, '.2f')} s, {_fmt(r.excursion_q99_m, '.3g')} m")
     print(f"wrote report.md, report.json, front.csv, front.json{', pareto.png' * bool(figs)} "
           f"to {args.out}")
     if dest is not None:
