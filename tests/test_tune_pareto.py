@@ -68,7 +68,7 @@ def tuned(tmp_path_factory):
     vfile.write_text(CF_TEXT, encoding="utf-8")
     out = base / "out"
     rc = main(["-q", "tune", "--vehicle", str(vfile), "--grid", "tiny", "--out", str(out),
-               "--write-vehicle", str(vfile)])
+               "--global-runs", "3", "--write-vehicle", str(vfile)])
     return rc, out, vfile, json.loads((out / "report.json").read_text())
 
 
@@ -93,6 +93,64 @@ def test_tune_reports_every_candidate_and_a_non_dominated_front(tuned):
     assert rc == (0 if feas else 1)
     if feas:
         assert d["chosen"]["score"] == min(c["score"] for c in feas)
+
+
+def test_global_columns_are_the_campaign_of_the_same_gains(tuned):
+    """front.csv's global columns, for every candidate that met the margin bars, are what a
+    campaign of ``global_crazyflie`` with those gains gives (run_campaign, the metrics
+    themselves), and the rule and lee_se3 flew the same starts."""
+    from mrpquad_ctrl.analysis.tune import rule_params
+    from mrpquad_ctrl.campaigns.campaign import run_campaign
+    from mrpquad_ctrl.scenarios import get_scenario
+
+    _, out, _, d = tuned
+    rows = {r["name"]: r for r in csv.DictReader((out / "front.csv").open())}
+    flown = [c for c in d["candidates"] if c["global_recovery"] is not None]
+    assert flown, "no candidate reached the global campaign"
+    for c in flown:
+        assert "output_margin" not in c["failed"] and c["global_recovery"]["runs"] == 3
+        row = rows[c["name"]]
+        prm = rule_params(load_vehicle("crazyflie")).replace(**c["gains"])
+        m = run_campaign(get_scenario("global_crazyflie", prm), ["mrp_hybrid"], 3,
+                         seed=0).metrics["mrp_hybrid"]
+        assert float(row["global_success_rate"]) == pytest.approx(np.mean(m["success"]))
+        assert float(row["global_settle_median_s"]) == pytest.approx(
+            np.nanmedian(m["settle_time"]))
+        assert float(row["global_excursion_q99_m"]) == pytest.approx(
+            np.quantile(m["max_pos_err"], 0.99))
+        assert ("global" in c["failed"]) == (np.mean(m["success"]) < 1.0)
+    for c in d["candidates"]:
+        if c["global_recovery"] is None:
+            assert rows[c["name"]]["global_success_rate"] == ""
+    assert set(d["global_baseline"]) == {"rule", "lee_se3"}
+    assert all(g["runs"] == 3 and g["seed"] == 0 for g in d["global_baseline"].values())
+    assert "Global starts (3 runs of global_crazyflie" in (out / "report.md").read_text()
+
+
+def test_global_constraint_rejects_a_candidate_that_does_not_recover(monkeypatch):
+    """A known-failing configuration (k_p / 10: not within 5 cm after 20 s from a global
+    start) flown as every grid candidate's global campaign: each is refused (``global``),
+    none is chosen, the front holds none of them, and the rule's own campaign recovers."""
+    from mrpquad_ctrl.analysis import tune
+
+    real = tune.fly_global
+
+    def slow(vehicle, params, runs, **kw):  # the candidates fly the failing gains
+        return real(vehicle, params.replace(k_p=0.1 * params.k_p,
+                                            k_i=0.01 * params.k_i), runs, **kw)
+
+    monkeypatch.setattr(tune, "fly_global", slow)
+    res = tune.tune_vehicle("crazyflie", grid="tiny", global_runs=2, omega_points=61,
+                            recheck_baseline=False)
+    flown = [c for c in res.candidates if c.global_recovery is not None]
+    assert flown
+    for c in flown:
+        assert c.global_recovery.failures == 2 and "global" in c.failed
+        assert not c.feasible and not c.eligible and not c.on_front
+    assert not res.meets_constraints
+    monkeypatch.setattr(tune, "fly_global", real)
+    assert real(load_vehicle("crazyflie"), tune.rule_params(load_vehicle("crazyflie")),
+                2)["mrp_hybrid"].recovers
 
 
 def test_chosen_gains_meet_the_constraints_in_an_independent_linearize(tuned, tmp_path):
@@ -223,6 +281,8 @@ def test_vehicle_file_writer_refusals(tmp_path):
     (["--grid", "huge"], "invalid choice: 'huge'"),
     (["--dt", "-1"], "--dt"),
     (["--dt", "0.5"], "--dt must be at most"),
+    (["--global-runs", "-1"], "--global-runs must be an integer >= 0"),
+    (["--global-runs", "two"], "invalid int value"),
     (["--write-vehicle", "gains.txt"], "--write-vehicle must name a .toml file"),
     (["--write-vehicle", "nodir/x.toml"], "does not exist"),
 ])

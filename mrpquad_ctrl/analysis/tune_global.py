@@ -52,8 +52,9 @@ class GlobalRecovery:
     settle_median_s : float
         Median settling time (5 cm) over the runs that settled (nan: none did).
     excursion_q99_m : float
-        99th percentile over the runs of the largest position error (m); a run that did not
-        complete counts as inf.
+        99th percentile over the runs of the largest position error (m; linear interpolation,
+        as ``mrpquad sweep``'s summary); a run that did not complete counts as inf (then the
+        next order statistic is taken: inf when such a run is in the top 1 %).
     """
 
     scenario: str
@@ -114,7 +115,8 @@ def _condense(sc: Scenario, runs: int, seed: int, m: dict) -> GlobalRecovery:
     ok = int(np.count_nonzero(np.asarray(m["success"], dtype=float) > 0.5))
     return GlobalRecovery(sc.name, int(runs), int(seed), ok / runs, int(runs) - ok,
                           float(np.median(st)) if st.size else math.nan,
-                          float(np.quantile(exc, 0.99)))
+                          float(np.quantile(exc, 0.99, method="linear" if np.isfinite(exc).all()
+                                            else "higher")))
 
 
 def fly_global(vehicle: Vehicle, params: ControllerParams, runs: int = GLOBAL_RUNS,
