@@ -146,6 +146,7 @@ def test_global_constraint_rejects_a_candidate_that_does_not_recover(monkeypatch
     assert flown
     for c in flown:
         assert c.global_recovery.failures == 2 and "global" in c.failed
+        assert c.global_recovery.incomplete == 0  # too slow, not diverged: k_p / 10
         assert not c.feasible and not c.eligible and not c.on_front
     assert not res.meets_constraints
     monkeypatch.setattr(tune, "fly_global", real)

@@ -49,6 +49,9 @@ class GlobalRecovery:
         Share of successful runs (0..1).
     failures : int
         Runs that did not succeed.
+    incomplete : int
+        Of those, runs that did not reach the end (diverged or stopped); the others ended
+        farther than 5 cm or 5 deg off (too slow).
     settle_median_s : float
         Median settling time (5 cm) over the runs that settled (nan: none did).
     excursion_q99_m : float
@@ -62,6 +65,7 @@ class GlobalRecovery:
     seed: int
     success_rate: float
     failures: int
+    incomplete: int
     settle_median_s: float
     excursion_q99_m: float
 
@@ -114,6 +118,7 @@ def _condense(sc: Scenario, runs: int, seed: int, m: dict) -> GlobalRecovery:
     exc = np.where(done & np.isfinite(m["max_pos_err"]), m["max_pos_err"], np.inf)
     ok = int(np.count_nonzero(np.asarray(m["success"], dtype=float) > 0.5))
     return GlobalRecovery(sc.name, int(runs), int(seed), ok / runs, int(runs) - ok,
+                          int(np.count_nonzero(~done)),
                           float(np.median(st)) if st.size else math.nan,
                           float(np.quantile(exc, 0.99, method="linear" if np.isfinite(exc).all()
                                             else "higher")))

@@ -102,12 +102,13 @@ def _markdown(d: dict, command: str, figures: list[str]) -> str:
             md += ["", (f"Global starts ({d['global_runs']} runs of "
                         f"{gb['lee_se3']['scenario']}, seed {gb['lee_se3']['seed']}, the same "
                         "starts for each):"), "",
-                   "| gains | success | failures | median settle (s) | excursion q99 (m) |",
-                   "|---|---|---|---|---|"]
+                   ("| gains | success | failures (of which not completed) | median settle (s) "
+                    "| excursion q99 (m) |"), "|---|---|---|---|---|"]
             for name, r in ((f"chosen {ch['name']}", gl), ("rule", gb["rule"]),
                             ("lee_se3", gb["lee_se3"])):
                 if r:
-                    md.append(f"| {name} | {r['success_rate']:.1%} | {r['failures']} | "
+                    md.append(f"| {name} | {r['success_rate']:.1%} | {r['failures']} "
+                              f"({r['incomplete']}) | "
                               f"{_fmt(r['settle_median_s'], '.2f')} | "
                               f"{_fmt(r['excursion_q99_m'], '.3g')} |")
         bs = ch["flights"].get("big_start")
