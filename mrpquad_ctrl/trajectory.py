@@ -32,6 +32,7 @@ the constructor, once the parameters are stored.
 from __future__ import annotations
 
 import math
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from fractions import Fraction
@@ -39,7 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from mrpquad_ctrl.errors import AssumptionViolation, ParameterError, StateError
+from mrpquad_ctrl.errors import (
+    AssumptionViolation,
+    AssumptionWarning,
+    ParameterError,
+    StateError,
+)
 from mrpquad_ctrl.signals import N_REF, REF_SLICE
 
 __all__ = [
@@ -371,7 +377,13 @@ class Trajectory(ABC):
         As :meth:`check_assumption1`, with the bound the running controller uses:
         ``g - sqrt(3) (M_p + M_v)``, and ``+ M_i`` in the sum with integral action
         (``k_i > 0``, D11). A bound <= 0 is refused first: no reference, not even hover,
-        satisfies eq (9) then.
+        satisfies eq (9) then. A reference within the paper's bound ``g - sqrt(3) (M_p +
+        M_v)`` but beyond the one with ``M_i`` gets an
+        :class:`~mrpquad_ctrl.errors.AssumptionWarning`, as :class:`~mrpquad_ctrl.hybrid.
+        HybridController` gives it, not a refusal: the law stays defined as long as the
+        vertical part of ``u_p`` is positive, ``g - |p_d,z''| > M_p + M_v + M_i`` (the
+        argument of D15), which the extended sqrt(3) bound over-approximates (a 1 m circle at
+        0.35 Hz asks 4.84 m/s^2 horizontally, beyond 3.75 m/s^2 with ``M_i = 1.5``).
 
         Parameters
         ----------
@@ -385,15 +397,28 @@ class Trajectory(ABC):
         ------
         AssumptionViolation
             Naming the source, the violated bound and its numbers.
+
+        Warns
+        -----
+        AssumptionWarning
+            The reference is beyond the bound with ``M_i`` only (see above).
         """
         pre = f"{source}: " if source else ""
         bound = check_accel_bound(params, source)
         terms, vals = _bound_terms(params)
         amax = self.max_accel()
-        if not amax < bound:
+        paper = params.g - math.sqrt(3.0) * (params.M_p + params.M_v)
+        if not amax < paper:
             raise AssumptionViolation(
                 f"{pre}Assumption 1, eq (9): sup||p_d''|| = {amax:.4g} m/s^2 >= "
-                f"g - sqrt(3)({terms}) = {bound:.4g} m/s^2 (trajectory {self.name!r}, {vals})")
+                f"g - sqrt(3)(M_p + M_v) = {paper:.4g} m/s^2 (trajectory {self.name!r}, "
+                f"{vals})")
+        if not amax < bound:
+            warnings.warn(
+                f"{pre}Assumption 1 with the integral bound: sup||p_d''|| = {amax:.4g} m/s^2 "
+                f">= g - sqrt(3)({terms}) = {bound:.4g} m/s^2 (trajectory {self.name!r}, "
+                f"{vals}); the law is defined while g - |p_d,z''| > {terms} (D15)",
+                AssumptionWarning, stacklevel=3)
         c, tc = self.min_tilt_cosine()
         if c < -_TILT_TOL:
             raise AssumptionViolation(f"{pre}Assumption 1: e3' R_r(t) e3 = {c:.4g} < 0 at "

@@ -977,3 +977,20 @@ def test_native_fmi3_controller_refuses_saturation_levels_without_a_feasible_ref
     f.exitInitializationMode()  # corrected: usable
     f.terminate()
     f.freeInstance()
+
+
+def test_closed_loop_iosys_warns_where_only_the_integral_share_exceeds_the_bound():
+    """A 1 m circle at 0.35 Hz (4.84 m/s^2) is within the paper's bound g - sqrt(3)(M_p +
+    M_v) = 6.35 m/s^2 but beyond 3.75 m/s^2 with M_i = 1.5: a warning, as HybridController
+    gives it (the vertical part of u_p stays >= g - M_p - M_v - M_i > 0 on a level circle);
+    beyond the paper's own bound it is still refused."""
+    from mrpquad_ctrl.errors import AssumptionViolation, AssumptionWarning
+    from mrpquad_ctrl.trajectory import PaperTrajectory
+
+    prm = mq.ControllerParams(k_i=2.0, M_i=1.5)
+    circle = PaperTrajectory(radius=1.0, f=0.35, z0=1.0, z_amp=0.0, f_z=1.0, yaw_rate=0.0)
+    assert prm.accel_bound < circle.max_accel() < 9.81 - 2 * np.sqrt(3)
+    with pytest.warns(AssumptionWarning, match="with the integral bound.*4.836"):
+        mq.closed_loop_iosys(circle, prm)
+    with pytest.raises(AssumptionViolation, match=r"g - sqrt\(3\)\(M_p \+ M_v\) = 4.614"):
+        mq.closed_loop_iosys(circle, prm.replace(M_p=1.5, M_v=1.5))
