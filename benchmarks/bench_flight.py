@@ -130,8 +130,11 @@ def main(argv=None) -> int:
     ap.add_argument("--rotorpy", action="store_true", help="also fly the cases in RotorPy")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
+    # the fast circles exceed Assumption 1's bound with the integral share (a warning, not a
+    # refusal: the law stays defined on a level circle, D15); said once here
+    warnings.simplefilter("ignore", AssumptionWarning)
     print(f"mean position error over the last 5 s of {a.t_final:g} s (max error), m; "
-          f"ratio = mrpquad / baseline")
+          f"ratio = mrpquad / baseline (AssumptionWarning of the fast circles not shown)")
     for v in a.vehicles:
         print(f"\n## {v}")
         head = f"{'case':22s} | {'mrpquad':>17s} | {'lee_se3':>17s} | ratio"

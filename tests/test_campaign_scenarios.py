@@ -3,6 +3,7 @@ library's hybrid-memory scenarios (issue 16, parts 3 and 5)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -393,16 +394,20 @@ def test_recovery_profile_keeps_assumption_1_and_settles_sooner():
 
 
 def test_hummingbird_recovery_profile_keeps_the_hover_loop_and_shrinks_the_excursion():
-    """global_fast_hummingbird: only the saturation levels change (M_p = M_v = 2, xy_scale
-    2.5, z_up_scale 3), so the law's small-signal Jacobian at hover is the preset's (finite
-    differences);
+    """global_fast_hummingbird: the tuning rule's gains (not the preset's tuned ones) with
+    only the saturation levels raised (M_p = M_v = 2, xy_scale 2.5, z_up_scale 3), so the
+    law's small-signal Jacobian at hover is the rule's (finite differences);
     Assumption 1 with the integral bound holds; on the same 40 starts every run recovers and
     the largest excursion is smaller than with the preset's levels."""
     from mrpquad_ctrl import control_law
     from mrpquad_ctrl.trajectory import Hover
+    from mrpquad_ctrl.vehicles import load_vehicle
 
     fast, base = get_scenario("global_fast_hummingbird"), get_scenario("global_hummingbird")
-    assert fast.params == base.params.replace(M_p=2.0, M_v=2.0, xy_scale=2.5, z_up_scale=3.0)
+    v = load_vehicle("hummingbird")
+    rule = mq.ControllerParams.recommended(v.mass, v.inertia, v.tau_m, **v.drag_feedforward)
+    assert fast.params == rule.replace(M_p=2.0, M_v=2.0, xy_scale=2.5, z_up_scale=3.0)
+    base = dataclasses.replace(base, params=rule)  # the same starts with the rule's levels
     assert fast.params.accel_bound > 0.2
     r = Hover((0.0, 0.0, 1.0)).sample(0.0)
     x0 = np.r_[0.0, 0.0, 1.0, np.zeros(3), 1.0, np.zeros(6)]

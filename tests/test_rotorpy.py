@@ -190,6 +190,16 @@ def test_upside_down_start_recovers_where_se3_falls(name):
     assert se3["exit"] != "TIMEOUT" or se3["final"] > 1.0
 
 
+@pytest.mark.parametrize("name", [*VEHICLES, "ardrone2"])
+def test_upside_down_start_recovers_with_the_presets_gains(name):
+    """The same start flown with the preset's recommended gains (``for_vehicle``: the
+    Hummingbird's are tuned by ``mrpquad tune``, the others the rule's), not the adapter's
+    default rule: rights the vehicle and returns to < 0.1 m."""
+    qp = VEHICLES.get(name) or quad_params_from_vehicle(name)
+    ours = fly(qp, Controller(qp, ControllerParams.for_vehicle(name)), _hover(), roll_deg=180.0)
+    assert ours["exit"] == "TIMEOUT" and ours["final"] < 0.1
+
+
 def test_ardrone2_preset_hovers_in_rotorpy():
     qp = quad_params_from_vehicle(load_vehicle("ardrone2"))
     r = fly(qp, Controller(qp, ControllerParams.for_vehicle("ardrone2")), _hover(),
