@@ -933,7 +933,7 @@ class MRPQuadController(Fmi2Slave):
             self._check_accel_bound(prm, "parameters M_p, M_v, M_i, k_i, g")
             traj = self._build_trajectory(prm)
             if traj is not None:
-                traj.check_controller(prm, "internal reference")
+                traj.check_controller(prm, "internal reference", strict=True)
             h0 = self._val[VR["mrp_set_start"]]
             self._ctrl = self._Controller(prm, mrp_set=h0 or None)
             self._prm, self._traj = prm, traj

@@ -154,8 +154,9 @@ class ControllerParams:
         axes and at ``M_p``, ``M_v`` in z. The thrust stays positive under the same
         Assumption 1 (only the z levels bound ``u_p``'s vertical part from below), so a
         vehicle with thrust to spare can brake and return horizontally faster; the thrust
-        bound becomes ``m sqrt(2 (a + xy_scale S)^2 + (g + a + S)^2)`` with ``S = M_p + M_v
-        (+ M_i)`` and ``a = sup |p_d''|`` (docs/theory/departures.md, D15).
+        bound becomes ``m sqrt(2 (a + xy_scale S + M_i)^2 + (g + a + S + M_i)^2)`` with
+        ``S = M_p + M_v``, ``M_i`` the force estimate's bound (0 without integral action) and
+        ``a = sup |p_d''|`` (docs/theory/departures.md, D15).
     z_up_scale : float
         Vertical saturation scale on the thrust-raising side, > 0; 1 (default) is the
         paper's law. In z, ``sigma_p`` and ``sigma_v`` saturate at ``z_up_scale M_p`` and

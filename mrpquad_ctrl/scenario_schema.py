@@ -16,7 +16,7 @@ import math
 from collections.abc import Callable
 
 from .errors import ScenarioError
-from .vehicles import VEC_MAX
+from .vehicles import MIXER_PRIORITIES, VEC_MAX
 
 __all__ = ["ATTITUDES", "CONTROLLER_KEYS", "INITIAL_KEYS", "SCENARIO_KEYS", "has_rotor_model", "validate_library"]
 
@@ -197,7 +197,7 @@ SCENARIO_KEYS: dict[str, tuple[_Check | None, bool]] = {
     "initial": (None, False),  # a table, INITIAL_KEYS
     "noise_std": (_noise, False),
     "thrust_max": (_thrust_max, False),
-    "mixer_priority": (_one_of("thrust", "attitude"), False),
+    "mixer_priority": (_one_of(*MIXER_PRIORITIES), False),
     "controller": (None, False),  # a table, CONTROLLER_KEYS
 }
 

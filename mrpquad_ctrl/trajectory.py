@@ -370,7 +370,7 @@ class Trajectory(ABC):
                 f"(trajectory {self.name!r})"
             )
 
-    def check_controller(self, params, source: str = "") -> None:
+    def check_controller(self, params, source: str = "", *, strict: bool = False) -> None:
         """Check Assumption 1 against a controller's whole bound (:attr:`ControllerParams.
         accel_bound <mrpquad_ctrl.params.ControllerParams.accel_bound>`).
 
@@ -380,10 +380,11 @@ class Trajectory(ABC):
         satisfies eq (9) then. A reference within the paper's bound ``g - sqrt(3) (M_p +
         M_v)`` but beyond the one with ``M_i`` gets an
         :class:`~mrpquad_ctrl.errors.AssumptionWarning`, as :class:`~mrpquad_ctrl.hybrid.
-        HybridController` gives it, not a refusal: the law stays defined as long as the
-        vertical part of ``u_p`` is positive, ``g - |p_d,z''| > M_p + M_v + M_i`` (the
-        argument of D15), which the extended sqrt(3) bound over-approximates (a 1 m circle at
-        0.35 Hz asks 4.84 m/s^2 horizontally, beyond 3.75 m/s^2 with ``M_i = 1.5``).
+        HybridController` gives it, not a refusal, provided the vertical part of ``u_p``
+        stays positive, ``sup |p_d,z''| < g - (M_p + M_v + M_i)`` (the argument of D15,
+        which the extended sqrt(3) bound over-approximates: a level 1 m circle at 0.35 Hz
+        asks 4.84 m/s^2 horizontally, beyond 3.75 m/s^2 with ``M_i = 1.5``, and 0
+        vertically); a reference beyond that too is refused.
 
         Parameters
         ----------
@@ -392,6 +393,9 @@ class Trajectory(ABC):
         source : str
             Where the parameters came from, put in front of the message (e.g.
             ``"scenario file my.toml: [s.controller]"``); empty: nothing.
+        strict : bool
+            Refuse, not warn, a reference beyond the bound with ``M_i`` (the controller FMUs,
+            whose native build refuses it too).
 
         Raises
         ------
@@ -414,6 +418,15 @@ class Trajectory(ABC):
                 f"g - sqrt(3)(M_p + M_v) = {paper:.4g} m/s^2 (trajectory {self.name!r}, "
                 f"{vals})")
         if not amax < bound:
+            az = float(np.max(np.abs(self.sample_many(self.check_grid())[:, 8])))
+            zb = params.g - (params.M_p + params.M_v + params.M_i)
+            if strict or not az < zb:
+                raise AssumptionViolation(
+                    f"{pre}Assumption 1, eq (9): sup||p_d''|| = {amax:.4g} m/s^2 >= "
+                    f"g - sqrt(3)({terms}) = {bound:.4g} m/s^2 (trajectory {self.name!r}, "
+                    f"{vals})" + ("" if strict else
+                                  f", and sup|p_d,z''| = {az:.4g} m/s^2 >= g - ({terms}) = "
+                                  f"{zb:.4g} m/s^2: the thrust's vertical part can vanish"))
             warnings.warn(
                 f"{pre}Assumption 1 with the integral bound: sup||p_d''|| = {amax:.4g} m/s^2 "
                 f">= g - sqrt(3)({terms}) = {bound:.4g} m/s^2 (trajectory {self.name!r}, "

@@ -389,7 +389,10 @@ def test_recovery_profile_keeps_assumption_1_and_settles_sooner():
     np.testing.assert_array_equal(r_fast.x0, r_paper.x0)
     m_fast, m_paper = r_fast.metrics["mrp_hybrid"], r_paper.metrics["mrp_hybrid"]
     assert np.all(m_fast["success"] == 1.0)
-    assert np.nanmax(m_fast["thrust_max"]) <= fast.thrust_limits[1]
+    # its thrust bound (9.0 N) is above the 7.6 N clamp, and the clamp does bind: the logged
+    # (applied) thrust reaches it in some runs, and never in the paper's levels' (6.1 N bound)
+    assert np.any(m_fast["thrust_max"] >= fast.thrust_limits[1] - 1e-9)
+    assert np.all(m_paper["thrust_max"] < fast.thrust_limits[1] - 0.5)
     assert np.nanmedian(m_fast["settle_time"]) < 0.5 * np.nanmedian(m_paper["settle_time"])
 
 
@@ -398,7 +401,7 @@ def test_hummingbird_recovery_profile_keeps_the_hover_loop_and_shrinks_the_excur
     only the saturation levels raised (M_p = M_v = 2, xy_scale 2.5, z_up_scale 3), so the
     law's small-signal Jacobian at hover is the rule's (finite differences);
     Assumption 1 with the integral bound holds; on the same 40 starts every run recovers and
-    the largest excursion is smaller than with the preset's levels."""
+    the largest excursion is smaller than with the rule's gains at the paper's levels."""
     from mrpquad_ctrl import control_law
     from mrpquad_ctrl.trajectory import Hover
     from mrpquad_ctrl.vehicles import load_vehicle
@@ -458,6 +461,10 @@ def test_scenario_mixer_priority_reaches_the_campaign_plant(tmp_path):
     assert sc.mixer_priority == "attitude"
     assert sc.rotorcraft_params.mixer_priority == "attitude"
     res = run_campaign(sc, ["mrp_hybrid"], runs=4, seed=5)
+    assert res.mixer_priority == "attitude"
+    from mrpquad_ctrl.campaigns.campaign import summarize
+
+    assert summarize(res)["mixer_priority"] == "attitude"
     rp = RotorcraftParams.from_vehicle("ardrone2", mixer_priority="attitude")
     X = np.array([realistic_initial_state(x, rp) for x in res.x0])
     ref = simulate_batch(X, sc.trajectory, t_final=2.0, params=sc.params, plant=rp)

@@ -994,3 +994,10 @@ def test_closed_loop_iosys_warns_where_only_the_integral_share_exceeds_the_bound
         mq.closed_loop_iosys(circle, prm)
     with pytest.raises(AssumptionViolation, match=r"g - sqrt\(3\)\(M_p \+ M_v\) = 4.614"):
         mq.closed_loop_iosys(circle, prm.replace(M_p=1.5, M_v=1.5))
+    # a vertical oscillation of 6.33 m/s^2: within the paper's 6.35 but beyond g - (M_p + M_v
+    # + M_i) = 6.31, where u_p's vertical part can vanish: refused, not warned
+    bob = PaperTrajectory(radius=0.0, f=0.1, z0=1.0, z_amp=1.0,
+                          f_z=math.sqrt(6.33) / (2 * math.pi), yaw_rate=0.0)
+    with pytest.raises(AssumptionViolation, match=r"sup\|p_d,z''\| = 6.33 m/s\^2 >= "
+                                                  r"g - \(M_p \+ M_v \+ M_i\) = 6.31"):
+        mq.closed_loop_iosys(bob, prm)

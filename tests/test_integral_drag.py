@@ -144,9 +144,11 @@ def test_exact_derivatives_with_integral_and_drag(states, name, dname, prm):
     assert _rel(base[:, LAW_SLICE[dname]], fd) < 1e-6
 
 
-def test_estimator_states_follow_their_laws(states):
+@pytest.mark.parametrize("FULL", [FULL, TIMESCALED], ids=["paper-loop", "time-scaled"])
+def test_estimator_states_follow_their_laws(states, FULL):
     """xi' = (k_i / k_p^2) dV1/dv~ - leak(xi), zeta' = k_iw w~ - leak(zeta), d_hat = M_i
-    tanh(xi / M_i), tau_hat = M_iw tanh(zeta / M_iw), written out here."""
+    tanh(xi / M_i), tau_hat = M_iw tanh(zeta / M_iw), written out here; dV1/dv~ = k_p (v~ +
+    c_v sigma_p) with the time scale of D14."""
     X, Z, t, H = states
     out = control_law_batch(X, ref(t), H, FULL, Z)
 
@@ -154,7 +156,7 @@ def test_estimator_states_follow_their_laws(states):
         e = np.maximum(np.abs(s) - 2 * M, 0.0)
         return np.sign(s) * e * e / M
 
-    gv = FULL.k_p * (out[:, LAW_SLICE["v_err"]] + out[:, LAW_SLICE["sat_p"]])
+    gv = FULL.k_p * (out[:, LAW_SLICE["v_err"]] + FULL.c_v * out[:, LAW_SLICE["sat_p"]])
     xi_dot = FULL.k_i / FULL.k_p**2 * gv - leak(Z[:, :3], FULL.M_i)
     zeta_dot = FULL.k_iw * out[:, LAW_SLICE["w_err"]] - leak(Z[:, 3:6], FULL.M_iw)
     np.testing.assert_allclose(out[:, LAW_SLICE["dz"]][:, :6], np.hstack([xi_dot, zeta_dot]),

@@ -39,20 +39,6 @@ def test_small_signal_position_loop_is_the_closed_form(k_p, k_v, c_v):
             np.testing.assert_allclose(col, ref, atol=1e-6 * max(1.0, abs(expect)))
 
 
-def test_time_scale_moves_the_slow_pole():
-    """The reason for D14: with c_v = 1 the slow root of s^2 + (k_p + k_v) s + k_p stays below
-    2 1/s for every k_p > 0, 0 < k_v < 4; with c_v = 0.25 the gains k_p = 25, k_v = 2 put
-    both roots at real part -4.1."""
-    kp = np.linspace(0.1, 200.0, 2000)[:, None]
-    kv = np.linspace(0.01, 3.99, 400)[None, :]
-    b = kp + kv
-    disc = b * b - 4 * kp
-    slow = np.where(disc >= 0, (b - np.sqrt(np.maximum(disc, 0))) / 2, b / 2)
-    assert slow.max() < 2.0
-    roots = np.roots([1.0, 0.25 * 25.0 + 2.0, 25.0])
-    assert np.all(roots.real < -4.0)
-
-
 def test_paper_law_is_reproduced_with_all_three_one():
     """With c_v = xy_scale = z_up_scale = 1 (the defaults) u_p is the paper's (16) written out
     here, M tanh(s / M) in every axis; each of the three changes it. (Bit for bit against the

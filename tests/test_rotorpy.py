@@ -145,6 +145,27 @@ def test_commands_are_the_laws_through_the_allocation():
         quad_params_from_vehicle("paper")
 
 
+def test_cmd_v_is_where_the_position_law_asks_for_no_correction():
+    """cmd_v = v_d - k_p p~ / (c_v k_p + k_v): at that velocity the arguments of sigma_p and
+    sigma_v in (16) cancel (M_p = M_v), so u_p is g e3 exactly; with the Hummingbird's c_v =
+    0.5 (D14), not the paper's k_p / (k_p + k_v). Checked with the law itself."""
+    from mrpquad_ctrl import control_law
+    from mrpquad_ctrl.trajectory import Hover
+
+    prm = ControllerParams.for_vehicle("hummingbird").replace(
+        tau_c=0.0, k_i=0.0, drag_lin=(0.0, 0.0, 0.0), drag_quad=(0.0, 0.0, 0.0))
+    assert prm.c_v == 0.5
+    c = Controller(HUMMINGBIRD, prm)
+    p = np.array([0.2, -0.1, 0.1])
+    state = {"x": p, "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3)}
+    v_cmd = c.update(0.0, state, _hover().update(0.0))["cmd_v"]
+    x = np.r_[p, v_cmd, 1.0, 0.0, 0.0, 0.0, np.zeros(3)]
+    u = control_law(x, Hover((0.0, 0.0, 0.0)).sample(0.0), 0, prm).u_p
+    np.testing.assert_allclose(u, [0.0, 0.0, prm.g], atol=1e-12)
+    assert np.abs(control_law(np.r_[p, -prm.k_p * p / (prm.k_p + prm.k_v), x[6:]],
+                              Hover((0.0, 0.0, 0.0)).sample(0.0), 0, prm).u_p[:2]).max() > 1e-3
+
+
 def test_reset_forgets_the_last_run():
     """One Controller reused across runs: reset() clears the hybrid memory, the last sample
     and the counters, so the second run equals a fresh controller's."""

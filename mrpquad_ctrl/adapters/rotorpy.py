@@ -23,8 +23,9 @@ what flies (measured: ``cmd_ctbr`` ends the Crazyflie's run with OVER_SPEED, und
 ``cmd_q`` (scalar last), ``cmd_w`` (rad/s)
     The desired attitude ``R_d`` (25) and the virtual body rate ``omega*`` (32).
 ``cmd_v`` (m/s), ``cmd_acc`` (m/s^2)
-    ``v_d - k_p p~ / (k_p + k_v)`` (the velocity at which (16) asks for no correction, in its
-    linear range) and ``u_p`` (16), the mass-normalised thrust vector.
+    ``v_d - k_p p~ / (c_v k_p + k_v)`` (the velocity at which (16) asks for no correction, in
+    its linear range; ``c_v`` the time scale of D14) and ``u_p`` (16), the mass-normalised
+    thrust vector.
 
 RotorPy's state is ``x, v`` (inertial), ``q`` body -> world **scalar last**, ``w`` body rate;
 its flat outputs are ``x, x_dot, x_ddot, x_dddot, x_ddddot, yaw, yaw_dot, yaw_ddot``
@@ -227,7 +228,7 @@ class Controller:
         self._k_eta = float(quad_params["k_eta"])
         self._w_min = float(quad_params["rotor_speed_min"])
         self._w_max = float(quad_params["rotor_speed_max"])
-        self._kv = params.k_p / (params.k_p + params.k_v)
+        self._kv = params.k_p / (params.c_v * params.k_p + params.k_v)  # (16) with D14
         self.last: HybridUpdate | None = None
         self.n_updates = 0
         self.n_saturated = 0

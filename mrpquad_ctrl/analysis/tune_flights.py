@@ -9,8 +9,8 @@ and with the same error measures:
 * circles (level, constant yaw) and hover in a constant wind: the mean position error over
   the last :data:`TAIL_S` seconds (the steady tracking error). The 0.35 Hz circle has a
   radius of 0.5 m: at 1 m it asks 4.84 m/s^2, beyond the rule's Assumption-1 bound
-  ``g - sqrt(3) (M_p + M_v + M_i)`` = 3.75 m/s^2 (M_i = 1.5), which
-  :func:`~mrpquad_ctrl.closed_loop_iosys` refuses;
+  ``g - sqrt(3) (M_p + M_v + M_i)`` = 3.75 m/s^2 (M_i = 1.5), for which
+  :func:`~mrpquad_ctrl.closed_loop_iosys` warns (the tuner keeps the circle within it);
 * the hover step (start 0.5 m off in x and z): the RMS position error over the first
   :data:`TAIL_S` seconds (its transient; both controllers end on the point).
 

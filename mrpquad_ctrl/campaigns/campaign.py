@@ -77,6 +77,8 @@ class CampaignResult:
         The scenario's thrust clamp (:attr:`~mrpquad_ctrl.scenarios.Scenario.thrust_limits`).
     plant : str
         The scenario's plant (``"rigid"`` or ``"realistic:<vehicle>"``).
+    mixer_priority : {"thrust", "attitude"} or None
+        The realistic plant's mixer priority (None: the rigid body, which has no rotors).
     """
 
     scenario: str
@@ -89,6 +91,7 @@ class CampaignResult:
     simulator: str = "sampled"
     thrust_limits: tuple[float, float] | None = None
     plant: str = "rigid"
+    mixer_priority: str | None = None
 
     def success_rate(self, controller: str) -> float:
         """Fraction of successful runs (see :mod:`.metrics`).
@@ -393,8 +396,9 @@ def run_campaign(scenario: str | Scenario, controllers, runs: int, seed: int = 0
         raise ParameterError(f"backend must be 'local' or 'dask', got {backend!r}")
     metrics = {c: {k: np.concatenate([results[c, s.start][k] for s in parts])
                    for k in METRIC_NAMES} for c in controllers}
+    prio = None if sc.vehicle is None else sc.rotorcraft_params.mixer_priority
     return CampaignResult(sc.name, int(seed), int(runs), controllers, metrics, X0, tf,
-                          simulator, sc.thrust_limits, sc.plant)
+                          simulator, sc.thrust_limits, sc.plant, prio)
 
 
 def _q(v: np.ndarray) -> dict[str, float | int | None]:
@@ -427,7 +431,7 @@ def summarize(res: CampaignResult) -> dict:
                                  "< 5 deg (mrpquad_ctrl.campaigns.metrics)",
            "quantiles_over": "the runs where the metric has a value (n; e.g. settle_time: "
                              "the runs that settled); min/max: the extremes",
-           "plant": res.plant,
+           "plant": res.plant, "mixer_priority": res.mixer_priority,
            "thrust_limits": (None if res.thrust_limits is None
                              else list(res.thrust_limits)),
            "controllers": {}}
