@@ -214,10 +214,8 @@ class Scenario:
         scenario's ``mixer_priority`` over the vehicle's), else None."""
         if self.vehicle is None:
             return None
-        from mrpquad_models.realistic import RotorcraftParams
-
-        over = {} if self.mixer_priority is None else {"mixer_priority": self.mixer_priority}
-        return RotorcraftParams.from_vehicle(self.vehicle, **over)
+        return PlantChoice("realistic", self.vehicle,
+                           mixer_priority=self.mixer_priority).rotorcraft_params
 
     def draw(self, seed: np.random.SeedSequence) -> tuple[np.ndarray, np.uint64]:
         """One run's initial state and noise key from its own seed sequence child.

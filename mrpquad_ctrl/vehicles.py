@@ -298,7 +298,8 @@ class Vehicle:
     @property
     def thrust_to_weight(self) -> float:
         """Maximum total thrust over weight (inf for ideal actuators)."""
-        return len(self.rotor_positions) * self.k_eta * self.speed_max ** 2 / (self.mass * 9.81)
+        return self.max_thrust / (self.mass * 9.81)
+
 
 def _plain(x):
     if isinstance(x, tuple):
